@@ -4,7 +4,7 @@ VENV   ?= .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 
-.PHONY: demo test bench install clean
+.PHONY: demo test test-slow bench install clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -27,6 +27,11 @@ demo: $(STAMP)
 
 test: $(STAMP)
 	MPLBACKEND=Agg $(PY) -m pytest
+
+# The checks marked slow (deselected by `make test`); CI runs them when its time allows.
+# pytest's exit 5 (nothing marked slow yet) is not a failure.
+test-slow: $(STAMP)
+	MPLBACKEND=Agg $(PY) -m pytest -m slow || [ $$? -eq 5 ]
 
 bench: $(STAMP)
 	MPLBACKEND=Agg $(PY) benchmarks/run_all.py
