@@ -1,0 +1,512 @@
+"""The engine test cell as students meet it: sensors read through a measurement chain.
+
+The plant of :mod:`ecool.plant` is the truth; a :class:`TestCell` shows it the way the rig of
+the thesis's experimental set-up (Section 2.4, Fig. 2.1, Appendix H) showed it: thermocouples
+through signal conditioners and one multiplexed A/D channel, optical speed sensors that now
+and then record ``inf``, pressure transducers, a turbine flow meter, and a 0-10 V D/A output for
+the fan valve. The shape follows TCLab's emulator: read properties per channel, a write for
+the actuator, a lab clock, a historian and a context manager.
+
+Each part of the chain can be switched off (:meth:`MeasurementChain.ideal` switches all off).
+Where the thesis gives no number, the value is an assumption, stated in the field's comment
+and in the model reference; none is fitted to Table 2.1.
+
+Examples
+--------
+>>> from ecool.rig import TestCell
+>>> with TestCell(seed=1) as cell:
+...     cell.V_f = 3.0
+...     cell.advance(60.0)
+...     round(cell.time), cell.V_f
+(60, 3.0)
+"""
+
+import bisect
+import csv
+import math
+import os
+import tempfile
+import time as _time
+from dataclasses import dataclass, fields
+
+import numpy as np
+
+from .controllers import PID
+from .engine import coolant_flow, heat_input
+from .hydraulics import line_pressures
+from .plant import Plant
+from .profiles import engine_test
+from .units import rad_s_to_rpm
+
+__all__ = ["TestCell", "MeasurementChain", "closed_loop", "CHANNELS", "MUX_INPUTS", "RigError"]
+
+
+class RigError(ValueError):
+    """A channel, clock or chain setting that makes no sense (a ``ValueError``)."""
+
+
+CHANNELS = {
+    "T_e": ("K", "engine temperature: average of the four cylinder probes (App. E `aver_engine_temp`)"),
+    "T_LF": ("K", "left-front engine cylinder (Fig. 2.1)"),
+    "T_LR": ("K", "left-rear engine cylinder (Fig. 2.1)"),
+    "T_RF": ("K", "right-front engine cylinder (Fig. 2.1)"),
+    "T_RR": ("K", "right-rear engine cylinder (Fig. 2.1)"),
+    "T_C": ("K", "engine coolant out of the thermostat (Fig. 2.1, Table H.2 X7)"),
+    "T_rin": ("K", "coolant at the radiator inlet (Fig. 2.1)"),
+    "T_rout": ("K", "coolant at the radiator outlet (Fig. 2.1)"),
+    "T_amb": ("K", "engine room (Table H.2 X5)"),
+    "fan_rpm": ("rpm", "radiator fan speed, optical sensor (Monarch ROS-W)"),
+    "engine_rpm": ("rpm", "engine speed, optical sensor (Monarch ROS-W)"),
+    "P_A": ("Pa", "motor line A (Fig. 2.1; Sensotec A-5)"),
+    "P_B": ("Pa", "motor line B (Fig. 2.1; Sensotec A-5)"),
+    "P_S": ("Pa", "supply (Fig. 2.1; dial gauge)"),
+    "P_T": ("Pa", "tank return (Fig. 2.1)"),
+    "m_rad": ("kg/s", "coolant through the radiator, turbine flow meter (AW TR-1110)"),
+}
+"""Read channels: name -> (unit, what and where, with the thesis's source)."""
+
+MUX_INPUTS = ("T_LR", "T_RF", "T_C", "T_RR", "T_LF", "T_amb", "T_rin", "T_rout")
+"""Thermocouples on the multiplexer's inputs X0-X7, scanned in this order. Table H.2 places
+coolant left rear (X0), block right rear (X1), block right front (X3), block left front (X4),
+engine room (X5) and thermostat outlet (X7); the two radiator probes take the free inputs
+X2 and X6 (chosen here). The block probes stand for the model's lumped ``T_e``."""
+
+_SPEEDS = ("fan_rpm", "engine_rpm")
+_PRESSURES = ("P_A", "P_B", "P_S", "P_T")
+_ENGINE_PROBES = ("T_LF", "T_LR", "T_RF", "T_RR")
+
+
+@dataclass(frozen=True)
+class MeasurementChain:
+    """What stands between the plant and a reading; every part can be switched off.
+
+    Parameters
+    ----------
+    noise_K : float
+        Thermocouple and conditioner noise, standard deviation per sample [K]; 0 switches
+        it off. Assumed 0.2 K: the order of the Omega OM5-LTC conditioner's accuracy (about
+        0.1 % of a 200 K span); not fitted to any test.
+    span_K : tuple of float
+        Temperature range the conditioner maps onto the A/D input range [K]; assumed
+        0-200 C (the OM5-LTC is ranged per order).
+    adc_bits : int
+        Resolution of the A/D channel the multiplexer feeds; the dSPACE DS1104's multiplexed
+        converter is 16 bit. 0 switches quantisation off.
+    mux_slot_s : float
+        Time the multiplexer dwells on one input [s]; each temperature is a sample-and-hold
+        refreshed once per scan of the eight inputs. The thesis switches "at predetermined
+        intervals" without a number: 0.25 s is assumed (a 2 s scan). 0 samples every input
+        at every tick.
+    lag_s : float
+        First-order time constant of a thermocouple probe in the coolant [s]; assumed 2 s
+        (sheathed probe). 0 switches the lag off.
+    dropout_rate : float
+        Probability that an optical speed sample records ``inf`` [-]; the Appendix E script
+        removes such entries (``if fan_rpm1(i)==inf``) but the thesis gives no rate: 1 %
+        assumed.
+    pressure_noise_Pa : float
+        Pressure transducer noise, standard deviation [Pa]; assumed 0.25 % of the 1000 psi
+        supply (17 kPa). 0 switches it off.
+    dac_bits : int
+        Resolution of the D/A output that drives the valve over -10..10 V (DS1104: 16 bit).
+        0 switches quantisation off.
+
+    Raises
+    ------
+    RigError
+        For a negative value, a rate outside [0, 1) or an empty span.
+    """
+
+    noise_K: float = 0.2
+    span_K: tuple = (273.15, 473.15)
+    adc_bits: int = 16
+    mux_slot_s: float = 0.25
+    lag_s: float = 2.0
+    dropout_rate: float = 0.01
+    pressure_noise_Pa: float = 17.2e3
+    dac_bits: int = 16
+
+    def __post_init__(self):
+        for f in fields(self):
+            value = getattr(self, f.name)
+            if f.name == "span_K":
+                lo, hi = (float(v) for v in value)
+                if not (math.isfinite(lo) and math.isfinite(hi) and hi > lo):
+                    raise RigError(f"span_K must be (low, high) with high > low; got {value!r}")
+                continue
+            if isinstance(value, bool) or not isinstance(value, (int, float)) \
+                    or not math.isfinite(value) or value < 0:
+                raise RigError(f"{f.name} must be a finite number >= 0; got {value!r}")
+            if f.name.endswith("_bits") and (int(value) != value or value > 32):
+                raise RigError(f"{f.name} must be a whole number of bits 0-32; got {value!r}")
+        if not self.dropout_rate < 1:
+            raise RigError(f"dropout_rate must be within [0, 1); got {self.dropout_rate!r}")
+
+    @classmethod
+    def ideal(cls):
+        """A chain that reads the plant exactly: no noise, quantisation, hold, lag or dropout."""
+        return cls(noise_K=0.0, adc_bits=0, mux_slot_s=0.0, lag_s=0.0, dropout_rate=0.0,
+                   pressure_noise_Pa=0.0, dac_bits=0)
+
+
+def _quantise(value, lo, hi, bits):
+    """Round ``value`` to the nearest of ``2**bits`` levels over ``[lo, hi]``, clipped there."""
+    if not bits:
+        return value
+    lsb = (hi - lo) / (2 ** int(bits) - 1)
+    return lo + lsb * round((min(max(value, lo), hi) - lo) / lsb)
+
+
+class TestCell:
+    """The engine test cell: plant, measurement chain, DAQ and lab clock.
+
+    Parameters
+    ----------
+    profile : Profile, optional
+        Engine speed and ram-air history (default: engine test 1 of Table A.2).
+    params : PlantParameters, optional
+        Plant values (default: the thesis's).
+    chain : MeasurementChain, optional
+        Default: the stated assumptions; ``MeasurementChain.ideal()`` reads the plant exactly.
+    seed : int
+        Seed of every random draw (noise, dropouts): the same seed gives the same data.
+    speedup : float or None
+        ``None`` runs as fast as the computer allows; a number makes the lab clock run that
+        many times faster than the wall clock (``1`` is real time, as on the rig).
+    delay_cells : int
+        Radiator transport cells of the plant (0: eq. 2.1-2.2 exactly).
+
+    Notes
+    -----
+    The plant is the reduced-fidelity two-node model. Between ticks of the DAQ (one
+    multiplexer slot, or 0.25 s without the multiplexer) it is integrated with classical
+    Runge-Kutta steps no longer than a third of its fastest time constant, the valve voltage
+    held (a zero-order hold, as the D/A holds it).
+
+    Examples
+    --------
+    >>> cell = TestCell(chain=MeasurementChain.ideal())
+    >>> round(cell.T_e - cell.T_amb, 6)            # at rest: everything at ambient
+    0.0
+    >>> cell.close()
+    """
+
+    __test__ = False     # a class named Test*, not a test: pytest must not collect it
+
+    def __init__(self, profile=None, *, params=None, chain=None, seed=0, speedup=None,
+                 delay_cells=0):
+        if speedup is not None and (isinstance(speedup, bool) or not isinstance(
+                speedup, (int, float)) or not math.isfinite(speedup) or speedup <= 0):
+            raise RigError(f"speedup must be None or a finite number > 0; got {speedup!r}")
+        if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+            raise RigError(f"seed must be a whole number >= 0; got {seed!r}")
+        self.profile = profile if profile is not None else engine_test(1)
+        self.plant = Plant(params, "reduced", delay_cells)
+        self.chain = chain if chain is not None else MeasurementChain()
+        self.speedup = speedup
+        self.seed = int(seed)
+        self._rng = np.random.default_rng(self.seed)
+        p = self.plant.params
+        self._tick = self.chain.mux_slot_s or 0.25
+        self._h = self._tick / math.ceil(self._tick / self._max_step())
+        self._y = self.plant.initial_state()
+        pieces = self.profile.segments(math.inf)
+        self._pieces = ([piece[0] for piece in pieces], pieces)
+        self.time = float(self.profile.t[0])
+        self._v_f = 0.0
+        self._line_pressures = line_pressures(0.0)
+        self._scan = 0
+        self._lagged = {name: p.T_inf for name in MUX_INPUTS}
+        self._held = {name: self._convert(p.T_inf) for name in MUX_INPUTS}
+        self._speeds = {name: 0.0 for name in _SPEEDS}
+        self._pressures = {name: 0.0 for name in _PRESSURES}
+        self.history = []
+        self._wall0 = None
+        self._sample(all_inputs=True)
+
+    # --- context manager and clock ------------------------------------------------------
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+    def close(self):
+        """Set the valve to 0 V (the rig's safe state); the historian keeps its records."""
+        self._v_f = 0.0
+
+    def advance(self, dt):
+        """Run the cell for ``dt`` seconds of lab time (waiting on the wall clock if ``speedup``).
+
+        Raises
+        ------
+        RigError
+            For a negative or non-finite ``dt``.
+        """
+        if not (isinstance(dt, (int, float)) and math.isfinite(dt) and dt >= 0):
+            raise RigError(f"dt must be a finite time >= 0 s; got {dt!r}")
+        if self._wall0 is None:    # the lab clock starts with the first advance
+            self._wall0 = (_time.monotonic(), self.time)
+        t_stop = self.time + float(dt)
+        while self.time + 1e-9 < t_stop:
+            step = min(self._tick, t_stop - self.time)
+            self._integrate(step)
+            if step >= self._tick - 1e-9:
+                self._sample()
+        self._wait()
+
+    def clock(self, t_end, step=1.0):
+        """Yield the lab time every ``step`` seconds until ``t_end`` (as ``tclab.clock``).
+
+        Examples
+        --------
+        >>> cell = TestCell(chain=MeasurementChain.ideal())
+        >>> [round(t) for t in cell.clock(3.0)]
+        [0, 1, 2, 3]
+        """
+        if not (isinstance(step, (int, float)) and math.isfinite(step) and step > 0):
+            raise RigError(f"step must be a finite time > 0 s; got {step!r}")
+        if not (isinstance(t_end, (int, float)) and math.isfinite(t_end)):
+            raise RigError(f"t_end must be a finite time [s]; got {t_end!r}")
+        yield self.time
+        while self.time + step <= t_end + 1e-9:
+            self.advance(step)
+            yield self.time
+
+    def _wait(self):
+        if self.speedup is None:
+            return
+        wall0, lab0 = self._wall0
+        ahead = (self.time - lab0) / self.speedup - (_time.monotonic() - wall0)
+        if ahead > 0:
+            _time.sleep(ahead)
+
+    # --- actuator -----------------------------------------------------------------------
+    @property
+    def V_f(self):
+        """Valve control voltage on the D/A output [V]; writes are clipped to 0-10 V and
+        quantised as the DAQ's converter does."""
+        return self._v_f
+
+    @V_f.setter
+    def V_f(self, volts):
+        if isinstance(volts, bool) or not isinstance(volts, (int, float, np.floating)) \
+                or math.isnan(volts):
+            raise RigError(f"V_f must be a number of volts; got {volts!r}")
+        v_max = self.plant.params.V_max
+        self._v_f = float(_quantise(min(max(float(volts), 0.0), v_max), -10.0, 10.0,
+                                    self.chain.dac_bits))
+        self._line_pressures = line_pressures(self._v_f)   # the Appendix E table, once per write
+        self._record("V_f", self._v_f, "write")
+
+    # --- sensors ------------------------------------------------------------------------
+    def read(self, channel):
+        """The current reading of ``channel`` (one of :data:`CHANNELS`), recorded.
+
+        Raises
+        ------
+        RigError
+            For an unknown channel, naming the valid ones.
+        """
+        if channel not in CHANNELS:
+            raise RigError(f"unknown channel {channel!r}; channels are {', '.join(CHANNELS)}")
+        if channel == "T_e":
+            value = sum(self._held[name] for name in _ENGINE_PROBES) / len(_ENGINE_PROBES)
+        elif channel in self._held:
+            value = self._held[channel]
+        elif channel in self._speeds:
+            value = self._speeds[channel]
+        elif channel in self._pressures:
+            value = self._pressures[channel]
+        else:
+            value = self._m_rad
+        self._record(channel, value, "read")
+        return value
+
+    def truth(self):
+        """The plant's own values now (not recorded): ``T_e``, ``T_r``, ``phi``, ``omega_fan``."""
+        y = self._y
+        omega_fan, _ = self.plant.fan_state(y, self._v_f)
+        return {"T_e": float(y[0]), "T_r": float(y[1]),
+                "phi": float(self.plant.valve_opening(y)), "omega_fan": float(omega_fan)}
+
+    # --- historian ----------------------------------------------------------------------
+    def _record(self, channel, value, kind):
+        self.history.append((self.time, kind, channel, float(value)))
+
+    def save_csv(self, path, *, overwrite=False):
+        """Write every read and write as ``t_s, kind, channel, value`` rows.
+
+        Raises
+        ------
+        FileExistsError
+            If ``path`` exists and ``overwrite`` is false.
+        """
+        if os.path.exists(path) and not overwrite:
+            raise FileExistsError(f"{path}: exists; refusing to overwrite (use overwrite)")
+        fd, tmp = tempfile.mkstemp(dir=os.path.dirname(os.path.abspath(path)), suffix=".tmp")
+        try:
+            with os.fdopen(fd, "w", newline="") as fh:
+                writer = csv.writer(fh)
+                writer.writerow(("t_s", "kind", "channel", "value"))
+                for t, kind, channel, value in self.history:
+                    writer.writerow((f"{t:.3f}", kind, channel, repr(value)))
+            os.replace(tmp, path)
+        except BaseException:
+            if os.path.exists(tmp):
+                os.unlink(tmp)
+            raise
+
+    # --- plant and chain ----------------------------------------------------------------
+    def _max_step(self):
+        """A third of the plant's fastest time constant: the play relaxation or a delay cell."""
+        p = self.plant.params
+        fastest = 1.0 / p.tau_play
+        if self.plant.delay_cells:
+            m_c_max = coolant_flow(float(np.max(self.profile.omega_e)), p)
+            fastest = max(fastest, p.c_pc * m_c_max * p.psi * self.plant.delay_cells
+                          / self.plant._c_cells)
+        return 1.0 / (3.0 * fastest)
+
+    def _inputs(self, t):
+        """Engine speed [rad/s] and ram air [m/s] at ``t``, right-continuous at steps."""
+        starts, pieces = self._pieces
+        k = max(bisect.bisect_right(starts, t) - 1, 0)
+        t0, t1, w0, w1, v0, v1 = pieces[k]
+        frac = min(max((t - t0) / (t1 - t0), 0.0), 1.0)
+        return w0 + (w1 - w0) * frac, v0 + (v1 - v0) * frac
+
+    def _rate(self, t, y):
+        w, v = self._inputs(t)
+        p = self.plant.params
+        return self.plant.derivatives(y, self._v_f, heat_input(w, p), coolant_flow(w, p), v)
+
+    def _integrate(self, dt):
+        """Classical RK4 over ``dt`` with the voltage held, in steps of at most ``self._h``."""
+        n = max(1, math.ceil(dt / self._h - 1e-9))
+        h = dt / n
+        t, y = self.time, self._y
+        for _ in range(n):
+            k1 = self._rate(t, y)
+            k2 = self._rate(t + h / 2, y + h / 2 * k1)
+            k3 = self._rate(t + h / 2, y + h / 2 * k2)
+            k4 = self._rate(t + h, y + h * k3)
+            y = y + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+            t += h
+        self.time, self._y = t, y
+        tau = self.chain.lag_s
+        true = self._true_temperatures()
+        for name in MUX_INPUTS:
+            if tau:   # exact first-order response to the (slow) temperature over the step
+                self._lagged[name] += (true[name] - self._lagged[name]) * (1 - math.exp(-dt / tau))
+            else:
+                self._lagged[name] = true[name]
+
+    def _true_temperatures(self):
+        y, p = self._y, self.plant.params
+        t_e = float(y[0])
+        values = {name: t_e for name in _ENGINE_PROBES}
+        # two-node model: coolant leaves the engine, and enters the radiator, at T_e; the
+        # well-mixed radiator's outlet is T_r (eq. 2.1-2.2)
+        values.update(T_C=t_e, T_rin=t_e, T_rout=float(y[1]), T_amb=p.T_inf)
+        return values
+
+    def _convert(self, temperature):
+        """One A/D conversion of a conditioned thermocouple signal [K]."""
+        c = self.chain
+        if c.noise_K:
+            temperature += c.noise_K * self._rng.standard_normal()
+        return _quantise(temperature, c.span_K[0], c.span_K[1], c.adc_bits)
+
+    def _sample(self, all_inputs=False):
+        """One DAQ tick: the multiplexer's current input, the speeds, pressures and flow."""
+        c, p = self.chain, self.plant.params
+        if c.mux_slot_s and not all_inputs:
+            name = MUX_INPUTS[self._scan % len(MUX_INPUTS)]
+            self._held[name] = self._convert(self._lagged[name])
+            self._scan += 1
+        else:
+            for name in MUX_INPUTS:
+                self._held[name] = self._convert(self._lagged[name])
+        w, _ = self._inputs(self.time)
+        omega_fan, _ = self.plant.fan_state(self._y, self._v_f)
+        for name, value in (("fan_rpm", rad_s_to_rpm(max(omega_fan, 0.0))),
+                            ("engine_rpm", rad_s_to_rpm(w))):
+            dropped = c.dropout_rate and self._rng.random() < c.dropout_rate
+            self._speeds[name] = math.inf if dropped else value
+        p_a, p_b = self._line_pressures
+        for name, value in (("P_A", p_a), ("P_B", p_b), ("P_S", p.P_s), ("P_T", p.P_t)):
+            noise = c.pressure_noise_Pa * self._rng.standard_normal() if c.pressure_noise_Pa else 0.0
+            self._pressures[name] = value + noise
+        self._m_rad = coolant_flow(w, p) * self.plant.valve_opening(self._y)
+
+
+def _reading(name):
+    return property(lambda self: self.read(name),
+                    doc=f"{CHANNELS[name][1]} [{CHANNELS[name][0]}], as read now (recorded).")
+
+
+for _name in CHANNELS:
+    setattr(TestCell, _name, _reading(_name))
+del _name
+
+
+def closed_loop(cell, controller, t_end=None, period=0.25):
+    """Run a Table A.1 controller on the cell's *measured* ``T_e``, as the rig's dSPACE did.
+
+    Every ``period`` the controller reads ``T_e`` (the average of the four multiplexed
+    cylinder probes) and writes ``V_f``. The PID is the continuous law of
+    :class:`ecool.controllers.PID` in discrete time: rectangular integration, clamped while
+    the output is saturated and the error pushes further; the derivative filter updated
+    exactly for a held error.
+
+    Parameters
+    ----------
+    cell : TestCell
+    controller : PID or POnly
+    t_end : float, optional
+        End of the run [s]; default the profile's end.
+    period : float
+        Control period [s].
+
+    Returns
+    -------
+    dict of numpy.ndarray
+        ``t_s``; the truth ``T_e_K``, ``T_r_K``, ``phi``, ``omega_fan_rpm``; the readings
+        ``T_e_meas_K``, ``T_rin_meas_K``, ``T_rout_meas_K``, ``omega_fan_meas_rpm`` (``inf``
+        where the sensor dropped out); ``V_f_V``; ``e_K`` (truth) and ``e_meas_K``.
+
+    Raises
+    ------
+    RigError
+        For a period that is not a positive finite time.
+    """
+    if not (isinstance(period, (int, float)) and math.isfinite(period) and period > 0):
+        raise RigError(f"period must be a finite time > 0 s; got {period!r}")
+    t_end = cell.profile.t_end if t_end is None else t_end
+    t_ref = cell.profile.t_ref
+    is_pid = isinstance(controller, PID)
+    integral, filtered = 0.0, None
+    decay = math.exp(-period / controller.t_f) if is_pid else 0.0
+    rows = []
+    for t in cell.clock(t_end, period):
+        e = cell.T_e - t_ref
+        if is_pid:
+            filtered = e if filtered is None else e + (filtered - e) * decay
+            raw = controller.output(e, integral, filtered)
+            clamped = controller.anti_windup and (
+                (raw >= controller.u_max and e > 0) or (raw <= controller.u_min and e < 0))
+            if not clamped:
+                integral += e * period
+        else:
+            raw = controller.output(e)
+        cell.V_f = min(max(raw, controller.u_min), controller.u_max)
+        true = cell.truth()
+        rows.append((t, true["T_e"], true["T_r"], true["phi"], rad_s_to_rpm(true["omega_fan"]),
+                     e + t_ref, cell.T_rin, cell.T_rout, cell.fan_rpm, cell.V_f))
+    cols = np.array(rows).T
+    out = dict(zip(("t_s", "T_e_K", "T_r_K", "phi", "omega_fan_rpm", "T_e_meas_K",
+                    "T_rin_meas_K", "T_rout_meas_K", "omega_fan_meas_rpm", "V_f_V"), cols))
+    out["e_K"] = out["T_e_K"] - t_ref
+    out["e_meas_K"] = out["T_e_meas_K"] - t_ref
+    return out
