@@ -10,6 +10,7 @@ import os
 import sys
 
 from .controllers import TABLE_A1_P_ONLY, TABLE_A1_PID
+from .csvfile import write_csv
 from .parameters import ParameterError
 from .plant import FIDELITIES, THERMAL_MODELS
 from .profiles import ProfileError, engine_test, read_profile_csv
@@ -55,6 +56,33 @@ def simulate_command(*, test=None, profile=None, controller="pid", fidelity="red
     if plot:
         plot_run(run).savefig(plot, dpi=110)
     return run
+
+
+RIG_COLUMNS = ("t_s", "T_e_K", "T_e_meas_K", "T_r_K", "T_rin_meas_K", "T_rout_meas_K", "phi",
+               "V_f_V", "omega_fan_rpm", "omega_fan_meas_rpm", "e_K", "e_meas_K")
+
+
+def rig_command(*, test=None, profile=None, controller="pid", delay_cells=0, seed=0, out,
+                force=False):
+    """The Table A.1 controller acting on the test cell's measured ``T_e`` (``--rig``).
+
+    Writes the truth beside the readings (``*_meas``; ``inf`` where a speed sensor dropped
+    out), one row a second.
+    """
+    from .rig import TestCell, closed_loop
+
+    if controller not in ("pid", "p"):
+        raise ValueError(f"--rig runs the Table A.1 PID or P-only controller; got --controller {controller}")
+    prof = engine_test(test) if test is not None else read_profile_csv(profile)
+    if os.path.exists(out) and not force:
+        raise FileExistsError(f"{out}: exists; refusing to overwrite (pass --force)")
+    cell = TestCell(prof, seed=seed, delay_cells=delay_cells)
+    signals = closed_loop(cell, _controller(controller, prof, "thesis"), period=0.25)
+    every_second = slice(None, None, 4)
+    write_csv(out, RIG_COLUMNS, ([f"{x:.6g}" for x in row] for row in
+                                 zip(*(signals[c][every_second] for c in RIG_COLUMNS))),
+              overwrite=force)
+    return signals
 
 
 def validate_command(*, out="docs/validation.md"):
@@ -117,11 +145,27 @@ def build_parser():
     sim.add_argument("--out", required=True, help="RUN.csv to write")
     sim.add_argument("--plot", help="figure (PNG) to write")
     sim.add_argument("--force", action="store_true", help="overwrite existing outputs")
+    sim.add_argument("--rig", action="store_true",
+                     help="run the controller on the test cell's measured T_e (ecool.rig): "
+                          "adds *_meas columns beside the true ones")
+    sim.add_argument("--seed", type=int, default=0, help="seed of the rig's noise and dropouts")
     val = sub.add_parser("validate", help="thesis targets beside the model; writes the report")
     val.add_argument("--out", default="docs/validation.md")
     demo = sub.add_parser("demo", help="test 1 under PID and P-only, validation, figures")
     demo.add_argument("--out", default="out")
     return parser
+
+
+def _check_rig_options(args):
+    """The rig runs the thesis's reduced two-node plant; refuse what it cannot honour."""
+    for flag, value, default in (("--fidelity", args.fidelity, "reduced"),
+                                 ("--thermal", args.thermal, "two_node"),
+                                 ("--configuration", args.configuration, "thesis"),
+                                 ("--plot", args.plot, None)):
+        if value != default:
+            raise ValueError(f"{flag} {value} is not available with --rig")
+    if args.seed < 0:
+        raise ValueError(f"--seed must be >= 0; got {args.seed}")
 
 
 def main(argv=None):
@@ -131,7 +175,12 @@ def main(argv=None):
     logging.basicConfig(level=logging.INFO if args.verbose else logging.WARNING,
                         format="%(levelname)s %(name)s: %(message)s")
     try:
-        if args.command == "simulate":
+        if args.command == "simulate" and args.rig:
+            _check_rig_options(args)
+            rig_command(test=args.test, profile=args.profile, controller=args.controller,
+                        delay_cells=args.delay_cells, seed=args.seed, out=args.out,
+                        force=args.force)
+        elif args.command == "simulate":
             simulate_command(test=args.test, profile=args.profile, controller=args.controller,
                              fidelity=args.fidelity, delay_cells=args.delay_cells,
                              thermal=args.thermal, configuration=args.configuration,

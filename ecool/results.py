@@ -1,12 +1,10 @@
 """Simulation results: named arrays with units, the energy account and error helpers."""
 
-import csv
-import os
-import tempfile
 from dataclasses import dataclass, field
 
 import numpy as np
 
+from .csvfile import write_csv
 from .engine import coolant_flow, heat_input
 from .units import rad_s_to_rpm
 
@@ -134,18 +132,6 @@ class SimulationResult:
         FileExistsError
             If ``path`` exists and ``overwrite`` is false.
         """
-        if os.path.exists(path) and not overwrite:
-            raise FileExistsError(f"{path}: exists; refusing to overwrite (use overwrite)")
-        folder = os.path.dirname(os.path.abspath(path))
-        fd, tmp = tempfile.mkstemp(dir=folder, suffix=".tmp")
-        try:
-            with os.fdopen(fd, "w", newline="") as fh:
-                writer = csv.writer(fh)
-                writer.writerow(CSV_COLUMNS)
-                for row in zip(*(self.signals[c] for c in CSV_COLUMNS)):
-                    writer.writerow([f"{x:.6g}" for x in row])
-            os.replace(tmp, path)
-        except BaseException:
-            if os.path.exists(tmp):
-                os.unlink(tmp)
-            raise
+        rows = zip(*(self.signals[c] for c in CSV_COLUMNS))
+        write_csv(path, CSV_COLUMNS, ([f"{x:.6g}" for x in row] for row in rows),
+                  overwrite=overwrite)

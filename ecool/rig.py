@@ -22,16 +22,14 @@ Examples
 """
 
 import bisect
-import csv
 import math
-import os
-import tempfile
 import time as _time
 from dataclasses import dataclass, fields
 
 import numpy as np
 
 from .controllers import PID
+from .csvfile import write_csv
 from .engine import coolant_flow, heat_input
 from .hydraulics import line_pressures
 from .plant import Plant
@@ -150,11 +148,12 @@ class MeasurementChain:
 
 
 def _quantise(value, lo, hi, bits):
-    """Round ``value`` to the nearest of ``2**bits`` levels over ``[lo, hi]``, clipped there."""
+    """The nearest of the converter's ``2**bits`` levels ``lo + k (hi - lo) / 2**bits``."""
     if not bits:
         return value
-    lsb = (hi - lo) / (2 ** int(bits) - 1)
-    return lo + lsb * round((min(max(value, lo), hi) - lo) / lsb)
+    lsb = (hi - lo) / 2 ** int(bits)
+    k = min(max(round((value - lo) / lsb), 0), 2 ** int(bits) - 1)
+    return lo + lsb * k
 
 
 class TestCell:
@@ -342,20 +341,9 @@ class TestCell:
         FileExistsError
             If ``path`` exists and ``overwrite`` is false.
         """
-        if os.path.exists(path) and not overwrite:
-            raise FileExistsError(f"{path}: exists; refusing to overwrite (use overwrite)")
-        fd, tmp = tempfile.mkstemp(dir=os.path.dirname(os.path.abspath(path)), suffix=".tmp")
-        try:
-            with os.fdopen(fd, "w", newline="") as fh:
-                writer = csv.writer(fh)
-                writer.writerow(("t_s", "kind", "channel", "value"))
-                for t, kind, channel, value in self.history:
-                    writer.writerow((f"{t:.3f}", kind, channel, repr(value)))
-            os.replace(tmp, path)
-        except BaseException:
-            if os.path.exists(tmp):
-                os.unlink(tmp)
-            raise
+        write_csv(path, ("t_s", "kind", "channel", "value"),
+                  ((f"{t:.3f}", kind, channel, repr(value))
+                   for t, kind, channel, value in self.history), overwrite=overwrite)
 
     # --- plant and chain ----------------------------------------------------------------
     def _max_step(self):

@@ -179,6 +179,47 @@ def p_only_with_reset(params=None, reset_rpm=1935):
     return bias, rows
 
 
+def rig_pid_errors(params=None, noise_K=None):
+    """Table 2.1's PID tests with the PID acting on the *measured* ``T_e`` of ``ecool.rig``.
+
+    The rig's error is the probe average's minus the set point, as the thesis's
+    ``Terr = ref_temp - aver_engine_temp`` (Appendix E). Two chains: the stated assumptions
+    of :class:`ecool.rig.MeasurementChain`, and the same chain with the one per-probe noise,
+    common to all five tests, at which noise alone gives Table 2.1's mean: four independent
+    probes average to ``sigma / 2``, whose mean magnitude is ``sigma/2 sqrt(2/pi)``.
+
+    Returns
+    -------
+    sigma_match : float
+        The inferred per-probe noise [K].
+    rows : list of tuple
+        ``(test, thesis |e|, true mean |e|, measured mean |e| (stated chain),
+        measured mean |e| (sigma_match))`` [K] over each Table 2.1 window.
+    """
+    from dataclasses import replace
+
+    from .rig import MeasurementChain, TestCell, closed_loop
+
+    thesis = [TABLE_2_1[test][2] for test in range(1, 6)]
+    sigma_match = 2 * float(np.mean(thesis)) / np.sqrt(2 / np.pi)
+    stated = MeasurementChain() if noise_K is None else MeasurementChain(noise_K=noise_K)
+    rows = []
+    for test in range(1, 6):
+        t_ev, _, e_thesis = TABLE_2_1[test]
+        prof = engine_test(test)
+        t_end = max(prof.t_end, t_ev + _WINDOW)
+        row = [test, e_thesis]
+        for chain in (stated, replace(stated, noise_K=sigma_match)):
+            out = closed_loop(TestCell(prof, params=params, chain=chain, seed=test),
+                              TABLE_A1_PID, t_end=t_end)
+            m = (out["t_s"] >= t_ev - _WINDOW) & (out["t_s"] <= t_ev + _WINDOW)
+            if len(row) == 2:
+                row.append(float(np.mean(np.abs(out["e_K"][m]))))
+            row.append(float(np.mean(np.abs(out["e_meas_K"][m]))))
+        rows.append(tuple(row))
+    return sigma_match, rows
+
+
 def format_table(targets):
     """Markdown table of the targets."""
     lines = ["| target | source | thesis | model | tolerance | |", "|---|---|---|---|---|---|"]
@@ -258,6 +299,28 @@ def write_report(path, figures_dir=None, params=None):
         f"The reset brings the model from some 24 K to {min(r[2] for r in reset_rows):.1f}-"
         f"{max(r[2] for r in reset_rows):.1f} K, the order of Table 2.1's 1.45-1.91 K but below "
         "it; nor does the temperature oscillate as the rig's did.",
+        "",
+    ]
+    sigma, rig_rows = rig_pid_errors(params)
+    body[body.index("## Figures"):body.index("## Figures")] = [
+        "**PID through the measurement chain (Table 2.1, tests 1-5).** The thesis's error is "
+        "measured: the average of the cylinder probes, read through conditioners and one "
+        "multiplexed A/D channel. With the Table A.1 PID acting on that reading in the test cell "
+        "of `ecool.rig` (`docs/model-reference.md`, Test cell), over the Table 2.1 windows:",
+        "",
+        "| test | Table 2.1 \\|e\\| [K] | plant mean \\|e\\| [K] | measured, stated chain (0.2 K per probe) [K] "
+        f"| measured, {sigma:.2f} K per probe [K] |",
+        "|---|---|---|---|---|",
+        *[f"| {t} | {th:.2f} | {true:.2f} | {m1:.2f} | {m2:.2f} |" for t, th, true, m1, m2 in rig_rows],
+        "",
+        "The plant itself holds the set point to hundredths of a kelvin; what Table 2.1 reports "
+        "is the noise of the reading. The stated chain (0.2 K per probe, an assumption) gives "
+        f"{min(r[3] for r in rig_rows):.2f}-{max(r[3] for r in rig_rows):.2f} K, below the "
+        f"thesis; a per-probe noise of {sigma:.2f} K, one value for all five tests inferred from "
+        "Table 2.1's mean (not a measured property of the rig), gives "
+        f"{min(r[4] for r in rig_rows):.2f}-{max(r[4] for r in rig_rows):.2f} K against "
+        "0.25-0.44 K. The spread between tests in Table 2.1 is larger than noise of one level "
+        "explains.",
         "",
     ]
     tmp = path + ".tmp"

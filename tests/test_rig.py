@@ -86,7 +86,7 @@ def test_noise_has_the_stated_standard_deviation():
 def test_quantisation_rounds_to_the_adc_step():
     span = (273.15, 473.15)
     cell = TestCell(chain=only(adc_bits=8, span_K=span))
-    lsb = (span[1] - span[0]) / 255
+    lsb = (span[1] - span[0]) / 256
     reading = cell.T_amb
     assert (reading - span[0]) / lsb == pytest.approx(round((reading - span[0]) / lsb), abs=1e-9)
     assert abs(reading - cell.plant.params.T_inf) <= lsb / 2 + 1e-12
@@ -133,14 +133,15 @@ def test_speed_dropouts_read_inf_at_the_stated_rate():
 
 def test_dac_clips_and_quantises():
     cell = TestCell(chain=only(dac_bits=16))
+    lsb = 20.0 / 65536          # 16 bit over -10..10 V: 0 V is a level, +10 V one step above the top
     cell.V_f = 12.0
-    assert cell.V_f == pytest.approx(10.0, abs=20 / 65535)
+    assert cell.V_f == pytest.approx(10.0 - lsb, abs=1e-12)
     cell.V_f = -3.0
-    assert cell.V_f == pytest.approx(0.0, abs=20 / 65535)
+    assert cell.V_f == 0.0
     cell.V_f = 3.3
-    steps = (cell.V_f + 10.0) / (20.0 / 65535)
+    steps = (cell.V_f + 10.0) / lsb
     assert steps == pytest.approx(round(steps), abs=1e-6)
-    assert cell.V_f == pytest.approx(3.3, abs=10 / 65535)
+    assert cell.V_f == pytest.approx(3.3, abs=lsb / 2)
 
 
 def test_pid_on_the_ideal_chain_matches_the_continuous_loop():
@@ -229,3 +230,49 @@ def test_bad_channel_time_and_voltage_are_refused():
         cell.V_f = float("nan")
     with pytest.raises(RigError, match="period"):
         closed_loop(cell, TABLE_A1_PID, t_end=10.0, period=0.0)
+
+
+# --- ecool simulate --rig -----------------------------------------------------------------
+def test_cli_rig_writes_truth_beside_the_readings(tmp_path):
+    import csv
+    from ecool.cli import RIG_COLUMNS, main
+
+    out = tmp_path / "run.csv"
+    assert main(["simulate", "--test", "1", "--rig", "--seed", "4", "--out", str(out)]) == 0
+    rows = list(csv.DictReader(out.open()))
+    assert tuple(rows[0]) == RIG_COLUMNS
+    assert len(rows) == 2889                    # one row a second over test 1's 2888 s
+    late = [r for r in rows if 2273 <= float(r["t_s"]) <= 2373]
+    gaps = [abs(float(r["T_e_meas_K"]) - float(r["T_e_K"])) for r in late]
+    assert 0.0 < np.mean(gaps) < 0.5            # noise of the probe average, not a bias
+    again = tmp_path / "again.csv"
+    main(["simulate", "--test", "1", "--rig", "--seed", "4", "--out", str(again)])
+    assert again.read_text() == out.read_text()
+
+
+@pytest.mark.parametrize("flags, message", [
+    (["--fidelity", "full"], "--fidelity full is not available with --rig"),
+    (["--thermal", "five_node"], "--thermal five_node is not available with --rig"),
+    (["--controller", "lqr"], "PID or P-only"),
+    (["--seed", "-2"], "--seed must be >= 0"),
+])
+def test_cli_rig_refuses_what_it_cannot_honour(tmp_path, capsys, flags, message):
+    from ecool.cli import main
+
+    code = main(["simulate", "--test", "1", "--rig", "--out", str(tmp_path / "x.csv"), *flags])
+    err = capsys.readouterr().err
+    assert code == 2 and message in err and len(err.strip().splitlines()) == 1
+    assert not (tmp_path / "x.csv").exists()
+
+
+@pytest.mark.slow
+def test_table_2_1_pid_error_is_the_reading_noise():
+    from ecool.validation import rig_pid_errors
+
+    sigma, rows = rig_pid_errors()
+    # Table 2.1's PID mean is (0.25 + 0.32 + 0.44 + 0.28 + 0.30) / 5 = 0.318 K; the probe
+    # average of four has sigma/2, its mean magnitude sigma/2 sqrt(2/pi)
+    assert sigma == pytest.approx(2 * 0.318 / math.sqrt(2 / math.pi), rel=1e-9)
+    for test, thesis, true, stated, matched in rows:
+        assert true < 0.1 and stated < thesis            # the plant and the stated chain: below
+        assert 0.25 <= matched <= 0.44                    # inside Table 2.1's range
