@@ -394,9 +394,13 @@ class TestCell:
         y, p = self._y, self.plant.params
         t_e = float(y[0])
         values = {name: t_e for name in _ENGINE_PROBES}
-        # two-node model: coolant leaves the engine, and enters the radiator, at T_e; the
-        # well-mixed radiator's outlet is T_r (eq. 2.1-2.2)
-        values.update(T_C=t_e, T_rin=t_e, T_rout=float(y[1]), T_amb=p.T_inf)
+        # two-node model: coolant leaves the engine at T_e and, once the thermostat opens,
+        # reaches the inlet probe at T_e ("rises sharply", Section 2.5); before the first
+        # opening the hose is stagnant, taken at the radiator's temperature (assumed). The
+        # well-mixed radiator's outlet is T_r (eq. 2.1-2.2).
+        t_r = float(y[1])
+        t_rin = t_e if self.plant.valve_opening(y) > 0 else t_r
+        values.update(T_C=t_e, T_rin=t_rin, T_rout=t_r, T_amb=p.T_inf)
         return values
 
     def _convert(self, temperature):

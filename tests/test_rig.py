@@ -45,7 +45,8 @@ def test_ideal_chain_reads_the_plant_exactly():
     cell.advance(1500.0)
     true = cell.truth()
     assert cell.T_e == pytest.approx(true["T_e"], abs=1e-12)
-    assert cell.T_LF == cell.T_RR == cell.T_rin == pytest.approx(true["T_e"], abs=1e-12)
+    assert cell.T_LF == cell.T_RR == pytest.approx(true["T_e"], abs=1e-12)
+    assert true["phi"] > 0 and cell.T_rin == pytest.approx(true["T_e"], abs=1e-12)
     assert cell.T_rout == pytest.approx(true["T_r"], abs=1e-12)
     assert cell.fan_rpm == pytest.approx(rad_s_to_rpm(true["omega_fan"]), rel=1e-12)
     assert cell.engine_rpm == pytest.approx(883.0, rel=1e-9)        # Table A.2: test 1 idles at 883 rpm
