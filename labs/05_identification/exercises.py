@@ -1,0 +1,195 @@
+"""Exercises of Lab 5, system identification on the test cell: what is graded, against what.
+
+Every expected value comes from ``ecool.identification`` (the reference methods the students
+re-write, so each is forbidden in the question that asks for it) or, for the one number read
+off the lab's own rig log, from the master. Logs come from ``ecool.rig.TestCell`` with fixed
+seeds; synthetic inputs are seeded too. Times in seconds [s], temperatures in kelvin [K],
+speeds in rpm, heat in watts [W].
+"""
+
+import math
+
+import numpy as np
+
+from ecool import identification
+from ecool.profiles import engine_test
+from ecool.rig import MeasurementChain, TestCell
+from grader.compare import Array, Scalar
+from grader.exercise import Case, Draw, Lab, Question
+
+_RNG = np.random.default_rng(20120505)     # inputs of the hidden and drawn cases only
+N = 120                                     # samples of every drawn series
+
+
+def _rig_speed(seed, volts, rate):
+    """Fan speed [rpm] read once a second for N s at a held voltage, dropouts at ``rate``."""
+    cell = TestCell(chain=MeasurementChain(dropout_rate=rate), seed=seed)
+    cell.V_f = volts
+    return np.array([cell.fan_rpm for _ in cell.clock(N - 1.0, 1.0)])
+
+
+def _held(seed, slot_reads):
+    """A sample-and-hold reading: a noisy ramp refreshed every ``slot_reads`` samples."""
+    rng = np.random.default_rng(seed)
+    fresh = 360.0 + 0.01 * np.arange(N) + rng.normal(0.0, 0.2, N)
+    return fresh[(np.arange(N) // slot_reads) * slot_reads]
+
+
+STEP_T = np.arange(-20.0, 2600.0, 1.0)       # s: one grid for every step response
+
+
+def _fopdt_data(gain, tau, theta, du, noise, seed):
+    """A step response on STEP_T, with seeded noise [K]."""
+    y = identification.fopdt_step(STEP_T, gain, tau, theta, du=du, y0=365.0)
+    return y + np.random.default_rng(seed).normal(0.0, noise, len(STEP_T))
+
+
+def _delay_pair(shift, seed):
+    """Inlet step at 30 s and an outlet that follows ``shift`` seconds later, with noise [K]."""
+    t = np.arange(0.0, 400.0, 1.0)
+    rng = np.random.default_rng(seed)
+    t_in = 330.0 + 25.0 / (1 + np.exp(-(t - 30.0) / 3.0)) + rng.normal(0, 0.05, len(t))
+    t_out = 320.0 + 12.0 * -np.expm1(-np.maximum(t - 30.0 - shift, 0.0) / 40.0)
+    return t, t_in, t_out + rng.normal(0, 0.05, len(t))
+
+
+T_GRID = np.arange(float(N))
+T_UNEVEN = np.cumsum(np.r_[0.0, _RNG.uniform(0.5, 1.5, N - 1)])
+SPEEDS = [_rig_speed(seed, v, 0.08) for seed, v in ((1, 3.0), (2, 6.0), (3, 9.0))]
+HELD = [_held(seed, k) for seed, k in ((4, 4), (5, 8), (6, 3))]
+STEP_DATA = [_fopdt_data(-0.8, 150.0, 40.0, 2.0, 0.0, 7), _fopdt_data(0.35, 60.0, 165.0, 5.0, 0.02, 8),
+             _fopdt_data(-1.6, 300.0, 0.0, -1.5, 0.05, 9)]
+DELAYS = [_delay_pair(shift, seed) for shift, seed in ((165.0, 10), (90.0, 11), (210.0, 12))]
+Q_IDLE_W = 4.18e3            # Section 2.5: Q_in at 890 rpm, the idle of the warm-up
+
+
+def _warmup(c_e, q_in, noise, seed):
+    t = np.arange(0.0, 600.0, 2.0)
+    rng = np.random.default_rng(seed)
+    return t, 300.0 + q_in * t / c_e + rng.normal(0.0, noise, len(t))
+
+
+WARMUPS = [_warmup(54e3, Q_IDLE_W, 0.0, 13), _warmup(60e3, 4.6e3, 0.1, 14),
+           _warmup(48e3, 3.9e3, 0.2, 15)]
+
+
+def ref_fit_two_point(t, y, du):
+    """Two-point FOPDT fit through ecool, step at t = 0, final value over the last 10 samples."""
+    return np.array(identification.fit_fopdt_two_point(t, y, du, t_step=0.0, tail=10))
+
+
+def ref_pade_den(theta, order):
+    """Monic denominator of the Padé approximant of exp(-theta s), through ecool."""
+    return identification.pade(theta, order)[1]
+
+
+def ref_refresh_times(t, x):
+    """Refresh instants of a sample-and-hold reading, through ecool."""
+    return identification.refresh_samples(t, x)[0]
+
+
+LAB = Lab(
+    name="identification",
+    title="Lab 5: System identification on the test cell",
+    master="master.ipynb",
+    preload=["ecool", "ecool.rig", "ecool.identification", "ecool.profiles", "ecool.engine",
+             "ecool.units", "ecool.parameters", "control", "matplotlib", "matplotlib.pyplot"],
+    seed="lab05-fopdt-pade-4b2d",
+    questions=[
+        Question(
+            "q1", function="fill_dropouts", points=1, reference=identification.fill_dropouts,
+            compare=Array(rtol=1e-9, atol=1e-9), params=("t", "rpm"),
+            forbid=["ecool.identification.fill_dropouts"],
+            public=[Case(np.arange(5.0), np.array([100.0, math.inf, 300.0, 400.0, math.inf]),
+                         label="a dropout inside and one at the end"),
+                    Case(np.array([0.0, 1.0, 4.0, 5.0]), np.array([10.0, math.inf, math.inf, 60.0]),
+                         label="uneven times: interpolate in time, not by index")],
+            hidden=[Case(T_GRID, SPEEDS[0]), Case(T_UNEVEN, SPEEDS[1])],
+            draw=Draw(3, t=[T_GRID, T_UNEVEN], rpm=SPEEDS),
+            hint="a dropout is any sample that is not finite (np.isfinite); replace it by "
+                 "np.interp(t, t[good], x[good]): linear in time between the finite neighbours, "
+                 "the first or last finite value beyond them. Writing 0, as the Appendix E "
+                 "script does, reads as a stopped fan",
+            stub="return the speeds [rpm] with every dropout filled"),
+        Question(
+            "q2", function="refresh_times", points=1, reference=ref_refresh_times,
+            compare=Array(rtol=0.0, atol=1e-12), params=("t", "x"),
+            forbid=["ecool.identification.refresh_samples"],
+            public=[Case(np.arange(6.0), np.array([5.0, 5.0, 6.0, 6.0, 6.0, 6.5]),
+                         label="held for two, then three samples")],
+            hidden=[Case(T_GRID, HELD[0]), Case(T_UNEVEN, HELD[1])],
+            draw=Draw(3, t=[T_GRID, T_UNEVEN], x=HELD),
+            hint="the first sample is a refresh; after it, a refresh is a sample whose value "
+                 "differs from the one before (x[1:] != x[:-1]); return their times",
+            stub="return the times [s] at which the reading was refreshed"),
+        Question(
+            "q3", function="fopdt_step", points=2, reference=identification.fopdt_step,
+            compare=Array(rtol=1e-9, atol=1e-9),
+            params=("t", "gain", "tau", "dead_time", "du", "y0"),
+            forbid=["ecool.identification.fopdt_step"],
+            public=[Case(np.array([0.0, 30.0, 130.0, 1000.0]), 3.0, 100.0, 30.0, 2.0, 1.0,
+                         label="before, at and one tau after the dead time")],
+            hidden=[Case(np.arange(-10.0, 300.0, 7.0), -0.8, 45.0, 0.0, -2.0, 365.0),
+                    Case(np.linspace(0.0, 900.0, 91), 0.25, 300.0, 165.0, 4.0, 350.0)],
+            draw=Draw(3, t=[np.arange(-20.0, 600.0, 5.0), np.linspace(0.0, 2000.0, 201)],
+                      gain=(-2.0, 2.0), tau=(10.0, 400.0), dead_time=(0.0, 200.0),
+                      du=(-5.0, 5.0), y0=(290.0, 370.0)),
+            hint="y = y0 + gain du (1 - exp(-(t - dead_time)/tau)) for t >= dead_time, and y0 "
+                 "before it; the step is at t = 0",
+            stub="return the step response y at the times t"),
+        Question(
+            "q4", function="fit_two_point", points=3, reference=ref_fit_two_point,
+            compare=Array(rtol=1e-6, atol=1e-6), params=("t", "y", "du"),
+            forbid=["ecool.identification.fit_fopdt_two_point"],
+            public=[Case(STEP_T, STEP_DATA[0], 2.0, label="exact response, cooling step")],
+            hidden=[Case(STEP_T, STEP_DATA[1], 5.0), Case(STEP_T, STEP_DATA[2], -1.5)],
+            draw=Draw(2, t=STEP_T, y=STEP_DATA, du=(0.5, 6.0)),
+            hint="y0 = the last sample at t <= 0; the final value is the mean of the last 10 "
+                 "samples; find the times t28 and t63 at which y first covers 28.3 % and "
+                 "63.2 % of the change (interpolate linearly between the two samples around "
+                 "each); tau = 1.5 (t63 - t28), dead_time = max(t63 - tau, 0), gain = change/du",
+            stub="return np.array([gain, tau, dead_time])"),
+        Question(
+            "q5", function="pade_den", points=2, reference=ref_pade_den,
+            compare=Array(rtol=1e-9, atol=1e-12), params=("theta", "order"),
+            forbid=["ecool.identification.pade", "control.pade"],
+            public=[Case(2.0, 1, label="first order, theta = 2 s: s + 1")],
+            hidden=[Case(165.0, 2), Case(40.0, 3)],
+            draw=Draw(3, theta=(1.0, 300.0), order=(1, 5)),
+            hint="with n = order, c_k = (2n - k)! n! / ((2n)! k! (n - k)!), k = 0..n; the denominator is "
+                 "sum c_k (theta s)^k: list its coefficients from s^n down to s^0 and divide "
+                 "by the first so that it is monic",
+            stub="return the denominator coefficients, highest power first, leading 1"),
+        Question(
+            "q6", function="transport_delay", points=2, reference=identification.transport_delay,
+            compare=Scalar(rtol=1e-9, atol=1e-9), params=("t", "t_in", "t_out"),
+            forbid=["ecool.identification.transport_delay"],
+            public=[Case(np.arange(10.0), np.array([0, 0, 2, 3, 3, 3, 3, 3, 3, 3.0]),
+                         np.array([0, 0, 0, 0, 0, 1, 2, 3, 3, 3.0]),
+                         label="inlet reaches +1 K at 1.5 s, outlet at 5 s")],
+            hidden=[Case(*DELAYS[0]), Case(*DELAYS[1])],
+            draw=Draw(2, t=DELAYS[0][0], t_in=[d[1] for d in DELAYS], t_out=[d[2] for d in DELAYS]),
+            hint="for each signal, the first time it stands 1 K above its own first sample, "
+                 "interpolated linearly between the two samples around the crossing; return "
+                 "the outlet's time minus the inlet's",
+            stub="return the delay [s] between the inlet's and the outlet's first rise"),
+        Question(
+            "q7", function="engine_capacity", points=2,
+            reference=identification.capacity_from_warmup,
+            compare=Scalar(rtol=1e-9, atol=1e-9), params=("t", "t_e", "q_in"),
+            forbid=["ecool.identification.capacity_from_warmup"],
+            public=[Case(*WARMUPS[0], Q_IDLE_W, label="exact warm-up of a 54 kJ/K block")],
+            hidden=[Case(*WARMUPS[1], 4.6e3), Case(*WARMUPS[2], 3.9e3)],
+            draw=Draw(2, t=WARMUPS[0][0], t_e=[w[1] for w in WARMUPS], q_in=(3.0e3, 6.0e3)),
+            hint="with the thermostat shut, eq. (2.1) is C_e dT_e/dt = Q_in: fit a straight "
+                 "line to T_e(t) by least squares (np.polyfit(t, t_e, 1)) and divide Q_in by "
+                 "its slope",
+            stub="return C_e [J/K]"),
+        Question(
+            "q8", function="C_E_RIG", points=1, kind="variable", reference="master",
+            compare=Scalar(rtol=0.0, atol=300.0),
+            hint="the rig log of Part E (seed 2012, the default chain): your engine_capacity "
+                 "over 60 s <= t <= 700 s of the measured T_e, with Q_in at the idle 883 rpm "
+                 "(heat_input(rpm_to_rad_s(883), PlantParameters()))"),
+    ],
+)
