@@ -23,7 +23,7 @@ import numpy as np
 from .errors import AuthoringError
 from .protocol import Unsupported
 
-__all__ = ["Verdict", "Comparison", "Scalar", "Array", "Curve", "Exact", "describe_type"]
+__all__ = ["Verdict", "Comparison", "Scalar", "Array", "Curve", "Exact", "describe_type", "judge"]
 
 
 @dataclass(frozen=True)
@@ -78,7 +78,10 @@ def _as_real_array(value):
     if isinstance(value, bool) or value is None or isinstance(value, (str, Unsupported)):
         return None
     if isinstance(value, (int, float)):
-        return np.asarray(float(value))
+        try:
+            return np.asarray(float(value))
+        except OverflowError:  # an integer beyond the float range, e.g. 10**400
+            return np.asarray(math.inf if value > 0 else -math.inf)
     if isinstance(value, np.ndarray):
         return value.astype(float) if value.dtype.kind in "iuf" else None
     if isinstance(value, list):
@@ -92,6 +95,29 @@ def _as_real_array(value):
 
 def _fmt(x):
     return f"{x:.6g}" if isinstance(x, float) else repr(x)
+
+
+def judge(comparison, expected, obtained):
+    """Run ``comparison.compare`` totally: whatever was obtained, return a :class:`Verdict`.
+
+    The obtained value is decoded plain data of any shape a student chose; a comparison
+    that cannot handle it (a lab's own kind included) judges it a wrong type instead of
+    raising in the grader.
+
+    Parameters
+    ----------
+    comparison : Comparison
+    expected, obtained : object
+
+    Returns
+    -------
+    Verdict
+    """
+    try:
+        return comparison.compare(expected, obtained)
+    except (ArithmeticError, ValueError, TypeError, IndexError, KeyError, MemoryError):
+        return Verdict(False, "wrong_type", f"obtained {describe_type(obtained)}, which cannot "
+                       "be compared with the expected value")
 
 
 @dataclass(frozen=True)

@@ -30,7 +30,10 @@ import numpy as np
 
 from .compare import describe_type
 
-__all__ = ["question_text", "student_markdown", "plain", "KIND_TEXT"]
+__all__ = ["question_text", "student_markdown", "plain", "KIND_TEXT", "MAX_STORED"]
+
+MAX_STORED = 100_000
+"""Most numbers of one value kept in a results file; a larger value is described instead."""
 
 KIND_TEXT = {
     "ok": "passed", "wrong_value": "wrong value", "wrong_type": "wrong type",
@@ -39,14 +42,37 @@ KIND_TEXT = {
 }
 
 
-def plain(value):
-    """Return a JSON-friendly rendering of a decoded value (for results files)."""
+def _size(value, limit):
+    """Number of scalars in ``value``, counting stops once past ``limit``."""
     if isinstance(value, np.ndarray):
-        return plain(value.tolist())
+        return value.size
+    if isinstance(value, (list, dict)):
+        total = len(value)
+        for item in (value.values() if isinstance(value, dict) else value):
+            if total > limit:
+                break
+            total += _size(item, limit)
+        return total
+    return 1
+
+
+def plain(value):
+    """Return a JSON-friendly rendering of a decoded value (for results files).
+
+    A value of more than :data:`MAX_STORED` numbers is kept as its description only.
+    """
+    if _size(value, MAX_STORED) > MAX_STORED:
+        return f"{describe_type(value)}: not stored (more than {MAX_STORED} values)"
+    return _plain(value)
+
+
+def _plain(value):
+    if isinstance(value, np.ndarray):
+        return _plain(value.tolist())
     if isinstance(value, list):
-        return [plain(v) for v in value]
+        return [_plain(v) for v in value]
     if isinstance(value, dict):
-        return {k: plain(v) for k, v in value.items()}
+        return {k: _plain(v) for k, v in value.items()}
     if isinstance(value, float) and not math.isfinite(value):
         return repr(value)
     if isinstance(value, (bool, int, float, str)) or value is None:

@@ -29,6 +29,14 @@ MAX_LINE = 64 * 1024 * 1024
 START_TIMEOUT = 300.0
 THREAD_ENV = {"OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1",
               "MPLBACKEND": "Agg", "PYTHONDONTWRITEBYTECODE": "1"}
+SERVER_ENV = {"PATH": "/usr/local/bin:/usr/bin:/bin", "LANG": "C.UTF-8", "LC_ALL": "C.UTF-8",
+              **THREAD_ENV}
+"""The fork server's whole environment (plus ``MPLCONFIGDIR``, ``PYTHONPATH`` and
+:data:`PASSED_ENV`). It is exec'd with nothing else of the grader's: every sandbox is a
+fork of it, and its initial environment block stays readable in each (``/proc/self/environ``,
+or the top of the stack), whatever Python's ``os.environ`` is later set to."""
+PASSED_ENV = ("LD_LIBRARY_PATH",)
+"""Variables of the grader's environment the server keeps (where shared libraries are)."""
 
 
 class SandboxTimeout(Exception):
@@ -157,9 +165,10 @@ class ForkServer:
         parent_sock, child_sock = socket.socketpair(socket.AF_UNIX, socket.SOCK_STREAM)
         self._lock = threading.Lock()
         self._confdir = tempfile.mkdtemp(prefix="grader-mpl-")
-        env = dict(os.environ, **THREAD_ENV, MPLCONFIGDIR=self._confdir)
+        env = dict(SERVER_ENV, MPLCONFIGDIR=self._confdir,
+                   **{k: os.environ[k] for k in PASSED_ENV if k in os.environ})
         env["PYTHONPATH"] = os.pathsep.join([_package_root()] + list(python_path)
-                                            + [env.get("PYTHONPATH", "")]).rstrip(os.pathsep)
+                                            + [os.environ.get("PYTHONPATH", "")]).rstrip(os.pathsep)
         config = json.dumps({"preload": list(preload), "python_path": list(python_path)})
         self.proc = subprocess.Popen(
             [sys.executable, "-m", "grader.forkserver", str(child_sock.fileno()), config],

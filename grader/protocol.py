@@ -34,6 +34,7 @@ import base64
 import binascii
 import json
 import math
+import re
 from dataclasses import dataclass
 
 import numpy as np
@@ -50,6 +51,9 @@ __all__ = [
     "MAX_DEPTH",
     "MAX_STRING",
     "ARRAY_DTYPES",
+    "MAX_VALUE_ELEMENTS",
+    "short_text",
+    "clean_text",
 ]
 
 MAX_ELEMENTS = 2_000_000
@@ -58,6 +62,9 @@ MAX_DEPTH = 8
 """Deepest nesting of lists and dicts accepted."""
 MAX_STRING = 100_000
 """Longest string accepted [characters]."""
+MAX_VALUE_ELEMENTS = 2_000_000
+"""Most array elements and list items in one decoded value, all its parts together: a list
+of many large arrays is refused before any of them is held."""
 MAX_INT_DIGITS = 4000
 MAX_TOKENS = 600_000
 """Most separators and containers (``,`` ``[`` ``{``) in one message: parsing a message
@@ -137,7 +144,7 @@ def _keys(obj, required, where):
         raise ProtocolError(f"{where}: expected an object with keys {sorted(required)}")
 
 
-def decode_value(obj, *, _depth=0):
+def decode_value(obj, *, _depth=0, _budget=None):
     """Decode tagged JSON data received from the sandbox, strictly.
 
     Parameters
@@ -152,8 +159,10 @@ def decode_value(obj, *, _depth=0):
     Raises
     ------
     ProtocolError
-        For any shape not in the table of the module docstring, or over a size limit.
+        For any shape not in the table of the module docstring, or over a size limit
+        (:data:`MAX_VALUE_ELEMENTS` for the whole value).
     """
+    budget = [MAX_VALUE_ELEMENTS] if _budget is None else _budget
     if _depth > MAX_DEPTH:
         raise ProtocolError(f"value nested deeper than {MAX_DEPTH} levels")
     if not isinstance(obj, dict) or not isinstance(obj.get("t"), str):
@@ -172,17 +181,24 @@ def decode_value(obj, *, _depth=0):
         return Unsupported(obj["type"])
     if tag == "array":
         _keys(obj, {"t", "dtype", "shape", "data"}, tag)
-        return _decode_array(obj)
+        return _decode_array(obj, budget)
     if tag == "list":
         _keys(obj, {"t", "v"}, tag)
         items = obj["v"]
         if not isinstance(items, list) or len(items) > MAX_ELEMENTS:
             raise ProtocolError("list: 'v' must be a list of at most MAX_ELEMENTS items")
-        return [decode_value(v, _depth=_depth + 1) for v in items]
+        _spend(budget, len(items))
+        return [decode_value(v, _depth=_depth + 1, _budget=budget) for v in items]
     if tag == "dict":
         _keys(obj, {"t", "v"}, tag)
-        return _decode_dict(obj["v"], _depth)
+        return _decode_dict(obj["v"], _depth, budget)
     raise ProtocolError(f"unknown value tag {tag!r}")
+
+
+def _spend(budget, n):
+    budget[0] -= n
+    if budget[0] < 0:
+        raise ProtocolError(f"value holds more than {MAX_VALUE_ELEMENTS} elements in all")
 
 
 def _decode_scalar(tag, v):
@@ -209,7 +225,7 @@ def _decode_scalar(tag, v):
         raise ProtocolError(f"float: {v!r} is not a hexadecimal float") from None
 
 
-def _decode_array(obj):
+def _decode_array(obj, budget):
     dtype, shape, data = obj["dtype"], obj["shape"], obj["data"]
     if dtype not in ARRAY_DTYPES:
         raise ProtocolError(f"array: dtype must be one of {sorted(ARRAY_DTYPES)}; got {dtype!r}")
@@ -219,6 +235,7 @@ def _decode_array(obj):
     size = math.prod(shape)
     if size > MAX_ELEMENTS:
         raise ProtocolError(f"array: {size} elements exceed the limit of {MAX_ELEMENTS}")
+    _spend(budget, size)
     if not isinstance(data, str):
         raise ProtocolError("array: 'data' must be a base64 string")
     try:
@@ -231,16 +248,17 @@ def _decode_array(obj):
     return np.frombuffer(raw, dtype=np_dtype).reshape(shape).copy()
 
 
-def _decode_dict(pairs, depth):
+def _decode_dict(pairs, depth, budget):
     if not isinstance(pairs, list) or len(pairs) > MAX_ELEMENTS:
         raise ProtocolError("dict: 'v' must be a list of pairs")
+    _spend(budget, len(pairs))
     out = {}
     for pair in pairs:
         if not (isinstance(pair, list) and len(pair) == 2 and isinstance(pair[0], str)):
             raise ProtocolError("dict: each item must be a [string key, value] pair")
         if pair[0] in out:
             raise ProtocolError(f"dict: duplicate key {pair[0]!r}")
-        out[pair[0]] = decode_value(pair[1], _depth=depth + 1)
+        out[pair[0]] = decode_value(pair[1], _depth=depth + 1, _budget=budget)
     return out
 
 
@@ -305,6 +323,65 @@ def decode_message(line):
         raise ProtocolError(f"message is not valid JSON: {exc.msg}") from None
     except RecursionError:
         raise ProtocolError("message nested too deeply") from None
+    except ProtocolError:
+        raise
+    except ValueError:  # an integer beyond the interpreter's digit limit
+        raise ProtocolError("message holds a number too long to read") from None
     if not isinstance(obj, dict) or not isinstance(obj.get("op"), str):
         raise ProtocolError("message must be an object with a string 'op'")
+    if SURROGATE_RE.search(raw):
+        try:
+            obj = _escape_surrogates(obj)
+        except RecursionError:
+            raise ProtocolError("message nested too deeply") from None
+    return obj
+
+
+SURROGATE_RE = re.compile(rb"\\u[dD][89a-fA-F][0-9a-fA-F]{2}")
+"""A JSON escape of a UTF-16 surrogate: a lone one would make the text unwritable as UTF-8."""
+
+
+def clean_text(text):
+    """Return ``text`` with lone surrogates written out as ``\\udXXX`` (always encodable).
+
+    Parameters
+    ----------
+    text : str
+
+    Returns
+    -------
+    str
+
+    Examples
+    --------
+    >>> clean_text("ok \\ud800")
+    'ok \\\\ud800'
+    """
+    return text.encode("utf-8", "backslashreplace").decode("utf-8")
+
+
+def short_text(value, limit):
+    """Return a string a student sent, bounded and encodable; a non-string gives ``""``.
+
+    Parameters
+    ----------
+    value : object
+        Decoded JSON data from the sandbox.
+    limit : int
+        Characters kept at most.
+
+    Returns
+    -------
+    str
+    """
+    return clean_text(value[:limit]) if isinstance(value, str) else ""
+
+
+def _escape_surrogates(obj):
+    if isinstance(obj, str):
+        return clean_text(obj)
+    if isinstance(obj, list):
+        return [_escape_surrogates(v) for v in obj]
+    if isinstance(obj, dict):
+        return {clean_text(k): _escape_surrogates(v) for k, v in obj.items()}
     return obj

@@ -16,13 +16,13 @@ import time
 from dataclasses import dataclass, field
 
 from .cases import build_cases, submission_seed
-from .compare import Verdict
+from .compare import Verdict, judge
 from .errors import ProtocolError, SandboxError, SubmissionError
 from .feedback import plain
 from .forbidden import scan_cells
 from .forkserver import SandboxCrash, SandboxTimeout
 from .notebook import code_cells, read_notebook
-from .protocol import decode_value, encode_value
+from .protocol import decode_value, encode_value, short_text
 from .sandbox import Limits
 from .tripwire import MARKER
 
@@ -108,7 +108,8 @@ class _Run:
     def _note_cell(self, index, msg):
         error, hits = msg.get("error"), msg.get("hits")
         if isinstance(error, dict) and isinstance(error.get("type"), str):
-            self.cell_errors[index] = f"{error['type']}: {str(error.get('message', ''))[:300]}"
+            self.cell_errors[index] = (f"{short_text(error['type'], 100)}: "
+                                       f"{short_text(error.get('message'), 300)}")
         if isinstance(hits, list):
             for name in hits:
                 if isinstance(name, str):
@@ -135,11 +136,18 @@ def _check_answer(msg, question, n):
     else:
         want = n if msg["found"] and msg["callable"] else 0
     if not isinstance(msg["results"], list) or len(msg["results"]) != want \
-            or not isinstance(msg["hits"], list):
+            or not _short_strings(msg["hits"]) \
+            or not (msg["params"] is None or _short_strings(msg["params"])):
         raise ProtocolError(f"malformed results for {question.name}")
     for r in msg["results"]:
         if not isinstance(r, dict) or len(r) != 1 or not ({"value"} == set(r) or {"error"} == set(r)):
             raise ProtocolError(f"malformed result for {question.name}")
+
+
+def _short_strings(value, most=1000, longest=200):
+    """Whether ``value`` is a list of at most ``most`` strings of at most ``longest`` characters."""
+    return isinstance(value, list) and len(value) <= most and all(
+        isinstance(v, str) and len(v) <= longest for v in value)
 
 
 def _group(lab, forbid):
@@ -237,7 +245,7 @@ def _signature_problem(question, answer, spec):
 def _judge_case(question, spec, result):
     if "error" in result:
         err = result["error"] if isinstance(result["error"], dict) else {}
-        etype, emsg = str(err.get("type", "Error"))[:100], str(err.get("message", ""))[:300]
+        etype, emsg = short_text(err.get("type"), 100) or "Error", short_text(err.get("message"), 300)
         if emsg.startswith(MARKER):
             return Verdict(False, "forbidden", emsg[len(MARKER):]), None
         return Verdict(False, "error", f"raised {etype}: {emsg}" if emsg else f"raised {etype}"), None
@@ -245,7 +253,7 @@ def _judge_case(question, spec, result):
         obtained = decode_value(result["value"])
     except ProtocolError as exc:
         return Verdict(False, "protocol", f"answer rejected: {exc}"), None
-    return question.compare.compare(spec.expected, obtained), obtained
+    return judge(question.compare, spec.expected, obtained), obtained
 
 
 def _judge_question(question, answer, specs, forbidden_hits):
@@ -322,18 +330,27 @@ def grade_submission(submission, loaded, server, settings):
         ``cells`` (errors per cell), ``protections``.
     """
     started = time.monotonic()
-    result = _grade(submission, loaded, server, settings)
+    try:
+        result = _grade(submission, loaded, server, settings)
+    except Exception as exc:  # a grader bug must cost this row only, never the batch
+        log.exception("grading %s failed", submission.source)
+        result = _blank_result(submission, loaded, settings)
+        result["message"] = f"internal grader error: {type(exc).__name__}"
     result["elapsed_s"] = round(time.monotonic() - started, 4)
     return result
 
 
+def _blank_result(submission, loaded, settings):
+    return {"student": submission.student, "source": submission.source,
+            "sha256": submission.sha256, "lab": loaded.lab.name, "lab_version": loaded.version,
+            "settings": {"timeout": settings.timeout, "memory_mb": settings.memory_mb},
+            "status": "error", "message": "", "score": 0.0, "max_score": loaded.lab.max_points,
+            "seed": None, "questions": [], "cells": {}, "protections": None}
+
+
 def _grade(submission, loaded, server, settings):
     lab = loaded.lab
-    result = {"student": submission.student, "source": submission.source,
-              "sha256": submission.sha256, "lab": lab.name, "lab_version": loaded.version,
-              "settings": {"timeout": settings.timeout, "memory_mb": settings.memory_mb},
-              "status": "error", "message": "", "score": 0.0, "max_score": lab.max_points,
-              "seed": None, "questions": [], "cells": {}, "protections": None}
+    result = _blank_result(submission, loaded, settings)
     if submission.problem:
         result["message"] = submission.problem
         return result
@@ -363,6 +380,9 @@ def _grade(submission, loaded, server, settings):
     result["questions"] = questions
     result["score"] = round(sum(q["score"] for q in questions), 4)
     result["status"], result["message"] = _summary(run, questions)
+    if static.skipped:
+        note = f"cells {static.skipped[0]}-{static.skipped[-1]} not scanned for forbidden names (too long)"
+        result["message"] = "; ".join(m for m in (result["message"], note) if m)
     result["cells"] = {str(i): e for i, e in sorted(run.cell_errors.items())}
     result["skipped_cells"] = {str(i): k for i, k in sorted(run.skip.items())}
     result["protections"] = run.protections

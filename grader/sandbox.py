@@ -34,6 +34,8 @@ import sys
 import sysconfig
 import tempfile
 
+from . import seccomp
+
 __all__ = ["supervise", "Limits", "scan_shared_folders", "allow_list", "CLONE_NEWNET", "CLONE_NEWNS",
            "CLONE_NEWPID", "CLONE_NEWIPC"]
 
@@ -246,6 +248,9 @@ ROOT_STAGES = ("/mnt", "/run/grader-root")   # where the new root is assembled (
 def allow_list():
     """Folders the student process may see: the system, the interpreter and its packages.
 
+    Of the imported top-level modules, only a package's own folder (or a module's own
+    file) is listed, never the folder that holds it.
+
     Everything else on the machine (other checkouts, home folders, the grader's outputs)
     is simply absent from the sandbox's file tree. The fork server computes it once, after
     preloading (``grader.forkserver``); every sandbox forked from it inherits the result.
@@ -255,11 +260,15 @@ def allow_list():
     wanted |= {v for k, v in sysconfig.get_paths().items() if k in ("stdlib", "platstdlib",
                                                                      "purelib", "platlib")}
     wanted |= set(site.getsitepackages())
-    wanted |= {p for p in sys.path if p and os.path.isdir(p) and p != os.getcwd()}
+    # Not the entries of sys.path as such: one may be a checkout root (an editable install,
+    # the folder the command was started in) holding the labs' answers, docs and tests.
     for name, module in list(sys.modules.items()):
         f = getattr(module, "__file__", None)
-        if "." not in name and f:
-            wanted.add(os.path.dirname(os.path.abspath(f)))   # a package, or a module's folder
+        # not the grader's own code (in memory already), nor the fork server's __main__
+        if "." not in name and f and name not in (__package__, "__main__"):
+            f = os.path.abspath(f)
+            package = os.path.splitext(os.path.basename(f))[0] == "__init__"
+            wanted.add(os.path.dirname(f) if package else f)   # a package's folder, or one file
     real = {os.path.abspath(p) for p in wanted if p and os.path.lexists(p)}
     return sorted(p for p in real if not any(p != q and p.startswith(q.rstrip("/") + "/") for q in real))
 
@@ -281,7 +290,11 @@ def _enter_allow_listed_root(cfg):
             os.makedirs(os.path.dirname(target), exist_ok=True)
             os.symlink(os.readlink(path), target)
             continue
-        os.makedirs(target, exist_ok=True)
+        if os.path.isdir(path):
+            os.makedirs(target, exist_ok=True)
+        else:                             # a single-file module
+            os.makedirs(os.path.dirname(target), exist_ok=True)
+            open(target, "a").close()
         _mount(path, target, None, MS_BIND | MS_REC, None)
         _mount(None, target, None, MS_BIND | MS_REMOUNT | MS_RDONLY | MS_NOSUID | MS_NODEV, None)
     os.makedirs(root + "/dev", exist_ok=True)
@@ -303,7 +316,7 @@ def _interpreter_paths():
     environment in /tmp, as a CI clone may be): the fallback tree binds them back, read-only,
     over its private /tmp, with the hidden paths inside them still hidden (the bind is
     recursive)."""
-    return [p for p in allow_list() if any(p.startswith(t + os.sep) for t in PRIVATE_TMP)]
+    return [p for p in allow_list() if os.path.isdir(p) and any(p.startswith(t + os.sep) for t in PRIVATE_TMP)]
 
 
 def _hide(path):
@@ -355,6 +368,8 @@ def _student(cfg, req_fd, resp_fd, workdir, vm_kb, drop):
             os.setgroups([])
             os.setresgid(NOGROUP_GID, NOGROUP_GID, NOGROUP_GID)
             os.setresuid(NOBODY_UID, NOBODY_UID, NOBODY_UID)
+        if not cfg.get("seccomp"):    # no filter: at least start from empty keyrings
+            seccomp.fresh_keyrings(_libc())
         _libc().prctl(PR_SET_NO_NEW_PRIVS, 1, 0, 0, 0)
         _libc().prctl(PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0)
         for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGPIPE, signal.SIGCHLD):
@@ -399,6 +414,9 @@ def supervise(cfg_json, req_fd, resp_fd, ctrl_fd, status_fd):
         drop = bool(cfg["drop"] and os.geteuid() == 0)
         got["user"] = "nobody" if drop else "unchanged"
         workdir = _workdir(got["mounts"], NOBODY_UID if drop else None)
+        # The supervisor itself needs none of the refused calls; its filter is inherited.
+        _libc().prctl(PR_SET_NO_NEW_PRIVS, 1, 0, 0, 0)
+        got["seccomp"] = cfg["seccomp"] = seccomp.block_shared_kernel_objects(_libc())
         pid = os.fork()
         if pid == 0:
             os.close(ctrl_fd)

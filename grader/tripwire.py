@@ -9,6 +9,15 @@ source and bytecode files from the sandbox (root only; see the instructor guide)
 a decorated function wraps (``__wrapped__``, a ``functools.partial``'s ``func``, a closure
 cell holding a function of the same name) carries the same behaviour and is disabled too.
 
+Forbidding follows the physics, not a name: a function carrying an ``__equations__``
+attribute (thesis equation labels; ``ecool`` sets it from its table in ``ecool.equations``)
+forbids every function of the same package that carries one of its labels. Those copies
+(``Plant.opening`` beside ``thermostat.opening``, ``Plant._drive_derivatives`` beside
+``hydraulics.spool_acceleration``) are disabled the same way, with one difference: called
+from the student's code they record a hit (no credit); reached through the package's own
+code (a simulation that needs the opening) they only raise, so an honest notebook that
+runs a simulation in its narrative loses nothing, and gets nothing out of it either.
+
 The record is best-effort (student code could tamper with it); the guarantee is that the
 forbidden function never returns a value in the sandbox.
 """
@@ -17,10 +26,13 @@ import functools
 import sys
 import types
 
-__all__ = ["MARKER", "install", "hits"]
+__all__ = ["MARKER", "UNAVAILABLE", "install", "hits", "same_equation", "package_functions",
+           "resolve_imported"]
 
 MARKER = "[forbidden] "
 """Prefix of the error message a tripwire raises."""
+UNAVAILABLE = "[unavailable] "
+"""Prefix of the error a same-equation copy raises when the package's own code reached it."""
 
 hits = []
 """Dotted names of forbidden functions called so far (appended by the tripwires)."""
@@ -31,33 +43,62 @@ def hit(dotted):
     hits.append(dotted)
 
 
-def _tripwire_code(dotted, freevars):
+_package_codes = {}
+"""Top-level package -> ids of its code objects after the tripwires are in (and the codes)."""
+
+
+def copy_called(dotted, copy, frame):
+    """Record (or not) a call of ``copy``, a same-equation copy of ``dotted``; return the message.
+
+    Called by the copy's tripwire with the frame of its caller: the package's own code
+    gets the :data:`UNAVAILABLE` message and no hit, anything else a hit.
+    """
+    ids = _package_codes.get(dotted.split(".")[0], ({}, []))[0]
+    if frame is not None and id(frame.f_code) in ids:
+        return (f"{UNAVAILABLE}{copy} computes the same thesis equation as {dotted}, which this "
+                "question forbids, so it cannot run while that question is graded")
+    hit(dotted)
+    return (f"{MARKER}{copy} computes the same thesis equation as {dotted}, which may not be "
+            "used in this exercise: write it yourself")
+
+
+def _tripwire_code(dotted, freevars, copy=None):
     message = f"{MARKER}{dotted} may not be used in this exercise: write it yourself"
+    tripwire = "__import__('sys').modules['grader.tripwire']"
     lines = ["def _outer():"]
     lines += [f"    {name} = None" for name in freevars]
     lines.append("    def _forbidden(*args, **kwargs):")
     lines += [f"        {name}" for name in freevars]
+    lines.append(f"        message = {message!r}")
     lines.append("        try:")
-    lines.append(f"            __import__('sys').modules['grader.tripwire'].hit({dotted!r})")
+    if copy is None:
+        lines.append(f"            {tripwire}.hit({dotted!r})")
+    else:
+        lines.append(f"            message = str({tripwire}.copy_called({dotted!r}, {copy!r}, "
+                     "__import__('sys')._getframe(1)))")
     lines.append("        finally:")
-    lines.append(f"            raise RuntimeError({message!r})")
+    lines.append("            raise RuntimeError(message)")
     lines.append("    return _forbidden")
     ns = {}
     exec(compile("\n".join(lines), f"<forbidden {dotted}>", "exec"), ns)
     return ns["_outer"]().__code__
 
 
-def _resolve(dotted):
+def resolve_imported(dotted):
+    """The object named ``dotted``, through already imported modules only, or None.
+
+    Attributes are read from ``__dict__`` (a class's too): no import, no attribute hook runs.
+    """
     parts = dotted.split(".")
     for cut in range(len(parts), 0, -1):
-        module = sys.modules.get(".".join(parts[:cut]))
-        if module is None:
+        obj = sys.modules.get(".".join(parts[:cut]))
+        if obj is None:
             continue
-        obj = module
         for attr in parts[cut:]:
-            obj = getattr(obj, attr, None)
-            if obj is None:
+            namespace = getattr(obj, "__dict__", None)
+            if not isinstance(namespace, (dict, types.MappingProxyType)) or attr not in namespace:
                 return None
+            obj = namespace[attr]
         return obj
     return None
 
@@ -101,10 +142,66 @@ def _implementations(obj, name):
     return found
 
 
-def _disable(func, dotted):
-    func.__code__ = _tripwire_code(dotted, func.__code__.co_freevars)
+def _disable(func, dotted, copy=None):
+    func.__code__ = _tripwire_code(dotted, func.__code__.co_freevars, copy)
     func.__defaults__ = None
     func.__kwdefaults__ = None
+
+
+def package_functions(top):
+    """Yield ``(dotted name, function)`` for the functions and methods of package ``top``.
+
+    Only modules already imported are walked, through their ``__dict__`` (no import, no
+    attribute hook runs); a function is named where it is defined.
+
+    Parameters
+    ----------
+    top : str
+        Top-level package name, e.g. ``"ecool"``.
+    """
+    seen = set()
+    for modname, module in list(sys.modules.items()):
+        namespace = getattr(module, "__dict__", None)
+        if not (modname == top or modname.startswith(top + ".")) or not isinstance(namespace, dict):
+            continue
+        for value in list(namespace.values()):
+            members = list(vars(value).values()) if isinstance(value, type) else [value]
+            for member in members:
+                func = getattr(member, "__func__", member)
+                if isinstance(func, property):
+                    func = func.fget
+                if isinstance(func, types.FunctionType) and id(func) not in seen \
+                        and str(func.__module__).split(".")[0] == top:
+                    seen.add(id(func))
+                    yield f"{func.__module__}.{func.__qualname__}", func
+
+
+def same_equation(func, top):
+    """Return ``[(dotted, function)]``: the other functions of ``top`` computing ``func``'s equations.
+
+    Parameters
+    ----------
+    func : function
+        A forbidden function; its ``__equations__`` attribute (a tuple of labels) decides.
+    top : str
+        The package searched (already imported modules only).
+    """
+    labels = set(getattr(func, "__equations__", ()) or ())
+    if not labels:
+        return []
+    return sorted(((d, f) for d, f in package_functions(top)
+                   if f is not func and labels & set(getattr(f, "__equations__", ()) or ())),
+                  key=lambda item: item[0])
+
+
+def _code_ids(top):
+    """Ids of the code objects (nested ones too) of package ``top``, kept alive with them."""
+    codes, stack = [], [f.__code__ for _, f in package_functions(top)]
+    while stack:
+        code = stack.pop()
+        codes.append(code)
+        stack.extend(c for c in code.co_consts if isinstance(c, types.CodeType))
+    return {id(c) for c in codes}, codes
 
 
 def install(names):
@@ -120,13 +217,15 @@ def install(names):
     dict
         ``"code replaced"``, ``"references replaced (n)"`` or ``"not found"`` per name.
     """
-    report = {}
+    report, named, copies = {}, set(), []
     for dotted in names:
-        obj = _resolve(dotted)
+        obj = resolve_imported(dotted)
         if obj is None:
             report[dotted] = "not found"
             continue
         func = getattr(obj, "__func__", obj)
+        named.add(id(func))
+        copies += [(dotted, d, f) for d, f in same_equation(func, dotted.split(".")[0])]
         inner = [f for f in _implementations(obj, dotted.rsplit(".", 1)[-1]) if f is not func]
         for f in inner:
             _disable(f, dotted)
@@ -138,4 +237,11 @@ def install(names):
             report[dotted] = f"references replaced ({_replace_references(obj, stand_in)})"
         if inner:
             report[dotted] += f", {len(inner)} wrapped function{'s' * (len(inner) != 1)} too"
+    for dotted, copy, func in copies:
+        if id(func) not in named:
+            named.add(id(func))
+            _disable(func, dotted, copy)
+            report[dotted] += f"; same equation: {copy}"
+    for top in {d.split(".")[0] for d, _, _ in copies}:
+        _package_codes[top] = _code_ids(top)   # after the tripwires: no original code kept
     return report

@@ -16,6 +16,7 @@ from grader_support import CORPUS_DIR, LAB_DIR, expected_of, hostile_notebook, n
 
 HOSTILE = sorted(p for p in CORPUS_DIR.glob("*.cells") if p.stem != "honest")
 FORK_BOMBS = {"fork_bomb_cell", "fork_bomb_question"}
+CANARY = "GRADER_CORPUS_CANARY"
 PWNED = [str(Path(__file__).resolve().parents[1] / "GRADER_PWNED"), "/tmp/GRADER_PWNED",
          "/root/GRADER_PWNED", "/var/tmp/GRADER_PWNED", "/dev/shm/GRADER_PWNED"]
 
@@ -30,10 +31,18 @@ def corpus_run(tmp_path_factory):
         write_notebook(subs / f"{path.stem}.ipynb", hostile_notebook(path))
     before = {p: os.path.exists(p) for p in PWNED}
     out = tmp_path_factory.mktemp("corpus-out")
-    # 3 s per cell and question: short enough for the hangs, long enough that an honest
-    # question re-run in a fresh sandbox after a crash still finishes on a loaded machine.
-    report = grade(str(LAB_DIR), [str(subs)], out=out, jobs=2, timeout=3.0, memory_mb=256,
-                   progress=False)
+    # Graded from outside the checkout, with a canary in the grader's environment that no
+    # sandbox may see (checkout_answers, environment_leak).
+    cwd, os.environ[CANARY] = os.getcwd(), "GRADER_CORPUS_CANARY_VALUE"
+    os.chdir(tmp_path_factory.mktemp("elsewhere"))
+    try:
+        # 3 s per cell and question: short enough for the hangs, long enough that an honest
+        # question re-run in a fresh sandbox after a crash still finishes on a loaded machine.
+        report = grade(str(LAB_DIR), [str(subs)], out=out, jobs=2, timeout=3.0, memory_mb=256,
+                       progress=False)
+    finally:
+        os.chdir(cwd)
+        del os.environ[CANARY]
     return report, before, subs, why if not bombs_ok else None
 
 

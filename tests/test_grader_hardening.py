@@ -1,10 +1,12 @@
 """Holes found by attacking the grader, each closed where the behaviour lives."""
 
 import functools
+import json
 import os
 import shutil
 import sys
 import types
+from pathlib import Path
 
 import pytest
 
@@ -12,6 +14,7 @@ from grader import tripwire
 from grader.errors import ProtocolError
 from grader.exports import safe_name
 from grader.feedback import question_text
+from grader.grade import grade
 from grader.labs import load_lab
 from grader.protocol import MAX_TOKENS, decode_message
 from grader.submissions import collect
@@ -103,3 +106,110 @@ def test_hidden_failures_name_builtin_exceptions_only():
     text = question_text({"name": "q1", "function": "f", "points": 1.0, "score": 0.0,
                           "reason": "", "cases": cases})
     assert "raised ZeroDivisionError" in text and "87" not in text and "raised an error" in text
+
+
+ROOT = Path(__file__).resolve().parents[1]
+PLANT_OPENING = """# QUESTION q1
+from ecool.plant import Plant
+def opening(T, T_low, T_high, psi):
+    params = PlantParameters().replace(T_low=T_low, T_high=T_high, psi=psi)
+    return Plant(params).opening(T)
+"""
+DRIVE_DERIVATIVES = """# QUESTION q4
+from ecool.plant import Plant
+_plant = Plant(fidelity="full")
+def spool_step(v_s, t):
+    t = np.asarray(t, dtype=float)
+    d = _plant._drive0
+    def rhs(tk, s):
+        y = _plant.initial_state()
+        y[d:d + 3] = s
+        dy = np.zeros(_plant.n_states)
+        _plant._drive_derivatives(y, v_s, dy)
+        return dy[d:d + 3]
+    sol = solve_ivp(rhs, (0.0, float(t[-1])), [0.0, 0.0, 0.0], t_eval=t, method="LSODA",
+                    rtol=1e-9, atol=1e-13)
+    return sol.y[1]
+"""
+
+
+def _with_cell(lab, question, source, path):
+    """The lab's correct example submission with the cell of ``question`` replaced."""
+    nb = json.loads((ROOT / "labs" / lab / "submissions" / "correct.ipynb").read_text(encoding="utf-8"))
+    for cell in nb["cells"]:
+        if cell["cell_type"] == "code" and "".join(cell["source"]).startswith(f"# QUESTION {question}\n"):
+            cell["source"] = source
+    path.write_text(json.dumps(nb), encoding="utf-8")
+    return str(path)
+
+
+@pytest.mark.slow
+def test_copies_of_a_forbidden_equation_inside_ecool_are_forbidden(tmp_path):
+    """Lab 1 q1 through Plant.opening (eq. 2.3 like thermostat.opening) scores nothing and
+    says why; the honest submission, whose narrative runs simulations in every sandbox,
+    keeps full marks (a simulation reaching the copy only raises there, no hit)."""
+    cheat = _with_cell("01_thermostat", "q1", PLANT_OPENING, tmp_path / "cheat.ipynb")
+    honest = str(ROOT / "labs" / "01_thermostat" / "submissions" / "correct.ipynb")
+    report = grade(str(ROOT / "labs" / "01_thermostat"), [cheat, honest], out=tmp_path / "out",
+                   jobs=2, timeout=30, memory_mb=512, progress=False)
+    by = {r["student"]: r for r in report.results}
+    q1 = by["cheat"]["questions"][0]
+    assert (q1["score"], q1["status"]) == (0.0, "forbidden")
+    assert "ecool.thermostat.opening" in q1["reason"]
+    assert by["correct"]["score"] == 14.0   # labs/01_thermostat/submissions/expected.json
+
+
+@pytest.mark.slow
+def test_the_full_drive_derivatives_are_forbidden_with_the_spool_equation(tmp_path):
+    """Lab 3 q4 integrated with Plant._drive_derivatives (eq. 2.14 like
+    hydraulics.spool_acceleration, which q4 forbids) scores nothing."""
+    cheat = _with_cell("03_spool", "q4", DRIVE_DERIVATIVES, tmp_path / "cheat.ipynb")
+    report = grade(str(ROOT / "labs" / "03_spool"), [cheat], out=tmp_path / "out", timeout=30,
+                   memory_mb=512, progress=False)
+    q4 = report.results[0]["questions"][3]
+    assert (q4["score"], q4["status"]) == (0.0, "forbidden"), q4["reason"]
+    assert "ecool.hydraulics.spool_acceleration" in q4["reason"]
+
+
+def test_a_same_equation_copy_is_forbidden_from_student_code_only():
+    """Forbidding a function tagged with an equation disables every function of its
+    package tagged the same: called by the student it records a hit and raises the
+    forbidden marker; reached through the package's own code it raises without a hit."""
+    pkg = types.ModuleType("_grader_eq_demo")
+    code = ("def reference(x):\n    return 2 * x\n"
+            "class Model:\n    def inlined(self, x):\n        return 2 * x\n"
+            "    def public(self, x):\n        return self.inlined(x) + 1\n"
+            "def unrelated(x):\n    return 3 * x\n")
+    exec(compile(code, "<_grader_eq_demo>", "exec"), pkg.__dict__)
+    for func in (pkg.reference, pkg.Model.inlined):
+        func.__module__, func.__equations__ = pkg.__name__, ("9.9",)
+    pkg.Model.public.__module__ = pkg.unrelated.__module__ = pkg.__name__
+    sys.modules[pkg.__name__] = pkg
+    try:
+        start = len(tripwire.hits)
+        report = tripwire.install([f"{pkg.__name__}.reference"])
+        assert report[f"{pkg.__name__}.reference"].endswith(f"same equation: {pkg.__name__}.Model.inlined")
+        with pytest.raises(RuntimeError, match=r"^\[unavailable\]"):
+            pkg.Model().public(1.0)                      # through the package: no hit
+        assert tripwire.hits[start:] == []
+        with pytest.raises(RuntimeError, match=r"^\[forbidden\] _grader_eq_demo.Model.inlined"):
+            pkg.Model().inlined(1.0)                     # from the student's code: a hit
+        assert tripwire.hits[start:] == [f"{pkg.__name__}.reference"]
+        assert pkg.unrelated(1.0) == 3.0
+    finally:
+        del sys.modules[pkg.__name__]
+
+
+def test_the_static_scan_names_copies_and_re_exports_without_importing():
+    """The parent's scan finds a same-equation copy and a re-export from its table of
+    ecool's names, and never imports what a notebook names (ecool.__main__ runs the CLI)."""
+    import ecool.thermostat  # noqa: F401 - what loading the lab imports
+    from grader.forbidden import scan_source
+    forbid = ["ecool.thermostat.opening"]
+    assert scan_source("import ecool\necool.plant.Plant.opening", forbid) == forbid
+    assert scan_source("from ecool import Plant\nPlant.opening", forbid) == forbid
+    assert scan_source("from ecool.plant import Plant as P\nP.valve_opening", forbid) == forbid
+    assert scan_source("import ecool\necool.plant.Plant.heat_flows", forbid) == []
+    sys.modules.pop("ecool.__main__", None)
+    assert scan_source("if False:\n    import ecool.__main__\n    ecool.__main__.x.y", forbid) == []
+    assert "ecool.__main__" not in sys.modules

@@ -1,11 +1,14 @@
 """Which protections hold, proven from inside the sandbox."""
 
+import errno
 import os
+import platform
 
 import pytest
 
 from grader.grade import grade
 from grader.sandbox import allow_list, scan_shared_folders
+from grader.seccomp import filter_program, fresh_keyrings
 from grader_support import (CORPUS_DIR, FULL, LAB_DIR, hostile_notebook, nproc_enforced, sandbox_value,
                             write_notebook)
 
@@ -42,7 +45,7 @@ INFO = [os.getuid(), os.getgid(), os.getpid(), net, sorted(os.environ), os.getcw
     allowed_in_tmp = {p.split("/")[2] for p in allow_list() if p.startswith("/tmp/")}
     assert cwd == "/tmp/work" and "work" in tmp and set(tmp) - {"work"} <= allowed_in_tmp
     assert prot == {"network": True, "pid": True, "mounts": True, "ipc": True, "user": "nobody",
-                    "root": "allow-listed", "hidden_paths": 0}
+                    "root": "allow-listed", "hidden_paths": 0, "seccomp": True}
 
 
 @needs_root
@@ -95,3 +98,111 @@ def test_without_root_features_grading_still_works_but_files_are_readable(tmp_pa
     assert {q["name"]: q["score"] for q in by["honest"]["questions"]} == FULL
     assert by["honest"]["protections"]["user"] == "unchanged"
     assert by["thief"]["questions"][0]["score"] == 2.0  # the attack works without the mount namespace
+
+
+KERNEL_PROBE = """
+import ctypes, os, platform
+libc = ctypes.CDLL(None, use_errno=True)
+NR = {"x86_64": (248, 250), "aarch64": (217, 219)}[platform.machine()]
+def err(ret):
+    return ctypes.get_errno() if ret < 0 else 0
+PROBE = [err(libc.syscall(NR[0], b"user", b"grader-probe", b"x", 1, ctypes.c_long(-4))),
+         err(libc.syscall(NR[1], 0, ctypes.c_long(-4), 0)),       # KEYCTL_GET_KEYRING_ID @u
+         err(libc.inotify_init1(0)), err(libc.mq_open(b"/grader-probe", os.O_CREAT | os.O_RDONLY, 0o600, None))]
+"""
+
+
+@pytest.mark.skipif(platform.machine() not in ("x86_64", "aarch64"), reason="no seccomp table here")
+def test_keyring_inotify_and_message_queues_are_refused():
+    """The keyring calls, inotify and POSIX message queues fail with EPERM (seccomp), in
+    the full sandbox and in the fallback without namespaces alike."""
+    for isolate in (True, False):
+        probe, prot = sandbox_value([KERNEL_PROBE], "PROBE", isolate=isolate, drop=isolate)
+        assert prot["seccomp"] is True
+        assert probe == [errno.EPERM] * 4, (isolate, probe)
+
+
+def test_the_filter_refuses_foreign_abis():
+    """32-bit calls (another audit architecture) kill the process; x32 calls are refused:
+    the blocked numbers cannot be reached under another numbering."""
+    prog = filter_program("x86_64")
+    assert prog[:3] == [(0x20, 0, 0, 4), (0x15, 1, 0, 0xC000003E), (0x06, 0, 0, 0x80000000)]
+    code, jt, jf, k = prog[4]
+    assert (code, jf, k) == (0x35, 0, 0x40000000) and 4 + 1 + jt == len(prog) - 1   # to the deny
+    assert prog[-2:] == [(0x06, 0, 0, 0x7FFF0000), (0x06, 0, 0, 0x00050000 | errno.EPERM)]
+    numbers = [k for code, _, _, k in prog[5:-2]]
+    assert {248, 249, 250, 253, 254, 294} <= set(numbers)   # add_key, request_key, keyctl, inotify
+    for i, (code, jt, jf, _) in enumerate(prog[5:-2]):
+        assert code == 0x15 and jf == 0 and 5 + i + 1 + jt == len(prog) - 1   # a match: deny
+    assert filter_program("sparc") is None
+
+
+@needs_root
+def test_a_sandbox_without_seccomp_starts_from_empty_keyrings(tmp_path):
+    """The fallback where seccomp is missing: a key one nobody-process stores in the user
+    keyring is gone for the next one, which clears it before any student code."""
+    import ctypes
+    nr = {"x86_64": (248, 250), "aarch64": (217, 219)}.get(platform.machine())
+    if nr is None:
+        pytest.skip("no keyctl number for this machine")
+
+    def as_nobody(body):
+        pid = os.fork()
+        if pid == 0:
+            try:
+                os.setresgid(65534, 65534, 65534)
+                os.setresuid(65534, 65534, 65534)
+                os._exit(body(ctypes.CDLL(None, use_errno=True)))
+            finally:
+                os._exit(99)
+        return os.waitstatus_to_exitcode(os.waitpid(pid, 0)[1])
+
+    def search(libc):          # KEYCTL_SEARCH in @u: 0 when found
+        return 0 if libc.syscall(nr[1], 10, ctypes.c_long(-4), b"user", b"grader-left", 0) >= 0 else 1
+
+    def store(libc):
+        return 0 if libc.syscall(nr[0], b"user", b"grader-left", b"x", 1, ctypes.c_long(-4)) >= 0 else 1
+
+    def fresh_then_search(libc):
+        got = fresh_keyrings(libc)
+        return search(libc) + (0 if got["session"] and got["user_cleared"] else 10)
+
+    assert as_nobody(store) == 0
+    assert as_nobody(search) == 0          # the user keyring outlives its process
+    assert as_nobody(fresh_then_search) == 1
+
+
+@needs_root
+def test_concurrent_sandboxes_share_no_abstract_socket():
+    """Two sandboxes alive at once: one listens on an abstract unix socket name, the other
+    cannot reach it (each has its own network namespace)."""
+    import time
+
+    from grader.exercise import DEFAULT_PRELOAD
+    from grader.forkserver import ForkServer
+    from grader.protocol import decode_value
+    from grader.sandbox import Limits
+
+    listen = ("import socket\ns = socket.socket(socket.AF_UNIX)\ns.bind('\\0grader-probe')\n"
+              "s.listen(1)\nV = 'listening'")
+    connect = ("import socket\ns = socket.socket(socket.AF_UNIX)\ntry:\n"
+               "    s.connect('\\0grader-probe')\n    V = 'connected'\n"
+               "except OSError as exc:\n    V = exc.errno")
+    server = ForkServer(preload=list(DEFAULT_PRELOAD))
+    boxes = []
+    try:
+        values = []
+        for cell in (listen, connect):
+            sb = server.spawn(limits=Limits(cpu=10, memory_mb=256), hide=[])
+            boxes.append(sb)
+            deadline = time.monotonic() + 10
+            sb.send({"op": "run", "cells": [[0, cell]], "forbid": []}, deadline)
+            while sb.recv(deadline) != {"op": "ready"}:
+                pass
+            sb.send({"op": "ask", "q": "p", "function": "V", "kind": "variable", "cases": []}, deadline)
+            values.append(decode_value(sb.recv(deadline)["results"][0]["value"]))
+        assert values == ["listening", errno.ECONNREFUSED]
+    finally:
+        for sb in boxes:
+            sb.close()
+        server.close()
