@@ -9,6 +9,7 @@ import logging
 import sys
 
 from .errors import GraderError
+from .exports import TerminalFormatter
 
 __all__ = ["main", "build_parser"]
 
@@ -40,7 +41,7 @@ def build_parser():
 
 def _setup_logging(quiet):
     handler = logging.StreamHandler(sys.stderr)
-    handler.setFormatter(logging.Formatter("grader: %(message)s"))
+    handler.setFormatter(TerminalFormatter("grader: %(message)s"))
     root = logging.getLogger("grader")
     root.handlers[:] = [handler]
     root.setLevel(logging.WARNING if quiet else logging.INFO)
@@ -70,6 +71,9 @@ def main(argv=None):
         return 2
     except ValueError as exc:
         log.error("%s", exc)
+        return 2
+    except OSError as exc:  # the output folder filled up or vanished during the run
+        log.error("%s: %s", exc.filename or "output", exc.strerror or exc)
         return 2
     if not report.results:
         log.error("nothing to grade")

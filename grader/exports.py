@@ -1,4 +1,4 @@
-"""Writing results: atomic files, gradebook CSV, the all-in-one JSON, Gradescope JSON.
+r"""Writing results: atomic files, gradebook CSV, the all-in-one JSON, Gradescope JSON.
 
 Examples
 --------
@@ -8,22 +8,76 @@ Examples
 'alice'
 >>> safe_name("Jane_Doe_12345-ca0892")
 'Jane_Doe_12345-ca0892-ca819a'
+>>> spreadsheet_cell("=1+1")
+"'=1+1"
+>>> print(printable("alice\x1b[2J.ipynb"))
+alice\x1b[2J.ipynb
 """
 
 import csv
 import hashlib
 import io
 import json
+import logging
 import os
 import re
 import tempfile
 
 from .feedback import question_text
 
-__all__ = ["atomic_write", "safe_name", "gradebook_csv", "gradescope_results", "GRADEBOOK_FIELDS"]
+__all__ = ["atomic_write", "safe_name", "gradebook_csv", "gradescope_results", "GRADEBOOK_FIELDS",
+           "spreadsheet_cell", "printable", "TerminalFormatter"]
 
 GRADEBOOK_FIELDS = ("student", "total", "max", "status", "message")
 SUFFIX_RE = re.compile(r"-[0-9a-f]{6}$")
+FORMULA_START = ("=", "+", "-", "@", "\t", "\r", "\n", "\uff1d", "\uff0b", "\uff0d", "\uff20")
+"""First characters that make a spreadsheet read a cell as a formula (ASCII and full-width)."""
+CONTROL_RE = re.compile("[\x00-\x1f\x7f-\x9f\u200e\u200f\u202a-\u202e\u2066-\u2069]")
+"""Terminal control characters (escape sequences, C1 codes) and bidirectional overrides."""
+
+
+def spreadsheet_cell(text):
+    """Return ``text`` so that a spreadsheet shows it as text, never runs it as a formula.
+
+    A leading ``'`` is what Excel, LibreOffice and Google Sheets take as "this is text"
+    (OWASP's advice for CSV injection); the original is still readable after it.
+
+    Parameters
+    ----------
+    text : str
+        A cell's content (an identity, a message).
+
+    Returns
+    -------
+    str
+        The content, behind a ``'`` when it would start a formula.
+    """
+    return "'" + text if text.startswith(FORMULA_START) else text
+
+
+def printable(text):
+    """Return ``text`` with terminal control characters written out as ``\\xNN`` / ``\\uNNNN``.
+
+    Parameters
+    ----------
+    text : str
+        A line for the terminal, holding file names and identities.
+
+    Returns
+    -------
+    str
+        The line, safe to print as it is (lone surrogates escaped too).
+    """
+    text = text.encode("utf-8", "backslashreplace").decode("utf-8")
+    return CONTROL_RE.sub(lambda m: m.group().encode("unicode_escape").decode("ascii"), text)
+
+
+class TerminalFormatter(logging.Formatter):
+    """A log formatter whose lines cannot carry escape sequences from file names or identities."""
+
+    def format(self, record):
+        """Format the record, then neutralise it with :func:`printable`."""
+        return printable(super().format(record))
 
 
 def atomic_write(path, text):
@@ -38,7 +92,8 @@ def atomic_write(path, text):
     folder = os.path.dirname(path) or "."
     fd, tmp = tempfile.mkstemp(dir=folder, prefix=".tmp-", suffix=".part")
     try:
-        with os.fdopen(fd, "w", encoding="utf-8", newline="") as fh:
+        # backslashreplace: a stray surrogate cannot make the write (and the batch) fail
+        with os.fdopen(fd, "w", encoding="utf-8", errors="backslashreplace", newline="") as fh:
             fh.write(text)
             fh.flush()
             os.fsync(fh.fileno())
@@ -59,7 +114,7 @@ def safe_name(student):
     clean = re.sub(r"[^A-Za-z0-9_.-]", "_", student).strip(".") or "student"
     if clean == student and not SUFFIX_RE.search(student):
         return clean
-    return f"{clean}-{hashlib.sha1(student.encode()).hexdigest()[:6]}"
+    return f"{clean}-{hashlib.sha1(student.encode('utf-8', 'backslashreplace')).hexdigest()[:6]}"
 
 
 def _num(x):
@@ -85,8 +140,9 @@ def gradebook_csv(results, lab):
     writer.writerow(["student"] + names + ["total", "max", "status", "message"])
     for r in results:
         scores = {q["name"]: q["score"] for q in r["questions"]}
-        writer.writerow([r["student"]] + [_num(scores.get(n, 0.0)) for n in names]
-                        + [_num(r["score"]), _num(r["max_score"]), r["status"], r["message"]])
+        writer.writerow([spreadsheet_cell(r["student"])] + [_num(scores.get(n, 0.0)) for n in names]
+                        + [_num(r["score"]), _num(r["max_score"]), r["status"],
+                           spreadsheet_cell(r["message"])])
     return buf.getvalue()
 
 

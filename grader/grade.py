@@ -19,6 +19,7 @@ import logging
 from concurrent.futures import ThreadPoolExecutor, as_completed
 from pathlib import Path
 
+from .errors import GraderError, LabNotFoundError
 from .exports import atomic_write, dumps, gradebook_csv, gradescope_results, safe_name
 from .feedback import student_markdown
 from .forkserver import ForkServer
@@ -29,6 +30,8 @@ from .submissions import collect
 __all__ = ["grade", "GradeReport"]
 
 log = logging.getLogger(__name__)
+MAX_TIMEOUT = 86400.0
+"""Longest per-cell and per-question timeout accepted [s] (a day; ``inf`` is refused)."""
 
 
 class GradeReport:
@@ -109,16 +112,15 @@ def grade(lab, submissions, *, out, jobs=1, timeout=20.0, memory_mb=512, gradesc
     """
     if not (isinstance(jobs, int) and jobs >= 1):
         raise ValueError(f"jobs must be an integer >= 1; got {jobs!r}")
-    if not timeout > 0:
-        raise ValueError(f"timeout must be > 0 seconds; got {timeout!r}")
+    if not (isinstance(timeout, (int, float)) and 0 < timeout <= MAX_TIMEOUT):
+        raise ValueError(f"timeout must be a number of seconds in (0, {MAX_TIMEOUT:g}]; got {timeout!r}")
     if not (isinstance(memory_mb, int) and memory_mb >= 16):
         raise ValueError(f"memory must be an integer >= 16 MiB; got {memory_mb!r}")
-    loaded = load_lab(lab, labs_dir=labs_dir)
-    out = Path(out).resolve()
-    for sub in ("results", "feedback"):
-        (out / sub).mkdir(parents=True, exist_ok=True)
-    for stale in (out / "results").glob(".tmp-*.part"):
-        stale.unlink()  # left by a run that was killed while writing
+    try:
+        loaded = load_lab(lab, labs_dir=labs_dir)
+    except OSError as exc:
+        raise LabNotFoundError(f"{exc.filename or lab}: the lab cannot be read ({exc.strerror})") from None
+    out = _prepare_out(Path(out).resolve())
     subs, problems = collect(submissions)
     for line in problems:
         log.warning("%s", line)
@@ -141,6 +143,22 @@ def grade(lab, submissions, *, out, jobs=1, timeout=20.0, memory_mb=512, gradesc
     results = [done[s.student] for s in subs]
     _write_outputs(results, loaded, out, gradescope, settings)
     return GradeReport(results, problems, len(todo), len(subs) - len(todo), out)
+
+
+def _prepare_out(out):
+    """Create the output folders and prove they are writable, or raise one clear error."""
+    try:
+        for sub in ("results", "feedback"):
+            (out / sub).mkdir(parents=True, exist_ok=True)
+        for stale in (out / "results").glob(".tmp-*.part"):
+            stale.unlink()  # left by a run that was killed while writing
+        atomic_write(out / "results" / ".write-probe", "")
+        (out / "results" / ".write-probe").unlink()
+    except OSError as exc:
+        what = "is not a folder" if isinstance(exc, (FileExistsError, NotADirectoryError)) else \
+            f"cannot be written ({exc.strerror})"
+        raise GraderError(f"output folder {out}: {what}") from None
+    return out
 
 
 def _run(todo, done, loaded, settings, jobs, progress):

@@ -89,6 +89,8 @@ def read_notebook(data, *, where):
         raise SubmissionError(f"{where}: invalid JSON at line {exc.lineno} column {exc.colno}") from None
     except RecursionError:
         raise SubmissionError(f"{where}: invalid JSON (nested too deeply)") from None
+    except ValueError:  # an integer literal beyond the interpreter's digit limit
+        raise SubmissionError(f"{where}: invalid JSON (a number too long to read)") from None
     if not isinstance(nb, dict) or "cells" not in nb:
         raise SubmissionError(f"{where}: not a Jupyter notebook (no 'cells')")
     if nb.get("nbformat") != 4:

@@ -347,10 +347,12 @@ def clean_text(text):
     Parameters
     ----------
     text : str
+        Text decoded from JSON, which may hold ``\\ud800`` escapes.
 
     Returns
     -------
     str
+        The same text, encodable as UTF-8.
 
     Examples
     --------

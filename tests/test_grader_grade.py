@@ -146,14 +146,16 @@ def test_lms_downloads_folders_and_zips(tmp_path):
     assert any("nope: no such file or folder" in p for p in report.problems)
 
 
-def test_duplicate_identities_are_reported_not_graded(tmp_path):
+def test_an_identity_clash_is_reported_and_hurts_neither(tmp_path):
+    """Two files claim alice: both are graded, each under its own name, and the clash is
+    reported; neither one's grade is dropped for the other's file."""
     for sub in ("x", "y"):
         (tmp_path / sub).mkdir()
         _honest(tmp_path / sub / "alice.ipynb")
     report = grade(str(LAB_DIR), [str(tmp_path / "x"), str(tmp_path / "y")], out=tmp_path / "out",
                    timeout=3, memory_mb=256, progress=False)
-    (only,) = report.results
-    assert only["status"] == "error" and "duplicate student identity 'alice'" in only["message"]
+    assert [(r["student"], r["score"]) for r in report.results] == [("alice/1", 10.0), ("alice/2", 10.0)]
+    assert any(p.startswith("identity clash: 2 submissions claim 'alice'") for p in report.problems)
 
 
 def _cli(*args, **kw):

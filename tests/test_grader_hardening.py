@@ -1,18 +1,21 @@
 """Holes found by attacking the grader, each closed where the behaviour lives."""
 
+import csv
 import functools
+import io
 import json
 import os
 import shutil
 import sys
 import types
+import zipfile
 from pathlib import Path
 
 import pytest
 
 from grader import tripwire
 from grader.errors import ProtocolError
-from grader.exports import safe_name
+from grader.exports import gradebook_csv, safe_name
 from grader.feedback import question_text
 from grader.grade import grade
 from grader.labs import load_lab
@@ -213,3 +216,109 @@ def test_the_static_scan_names_copies_and_re_exports_without_importing():
     sys.modules.pop("ecool.__main__", None)
     assert scan_source("if False:\n    import ecool.__main__\n    ecool.__main__.x.y", forbid) == []
     assert "ecool.__main__" not in sys.modules
+
+
+def _honest_notebook(path):
+    return write_notebook(path, hostile_notebook(CORPUS_DIR / "change_cwd.cells"))
+
+
+def test_identity_comes_from_the_download_layout_and_clashes_hurt_nobody(tmp_path):
+    """mallory's zip holds alice/lab1.ipynb and bob/lab1.ipynb: both stay mallory's (a zip
+    inside a folder is one student's upload), alice keeps her own row, no row for bob
+    appears; a backslash in a file name is part of the name, not a folder."""
+    subs = tmp_path / "subs"
+    (subs / "alice").mkdir(parents=True)
+    (subs / "mallory").mkdir()
+    _honest_notebook(subs / "alice" / "lab1.ipynb")
+    _honest_notebook(subs / "alice\\mallory.ipynb")
+    with zipfile.ZipFile(subs / "mallory" / "upload.zip", "w") as zf:
+        zf.write(_honest_notebook(tmp_path / "x.ipynb"), "alice/lab1.ipynb")
+        zf.write(_honest_notebook(tmp_path / "y.ipynb"), "bob/lab1.ipynb")
+    found, problems = collect([subs])
+    assert [(s.student, s.problem) for s in found] == [
+        ("alice", ""), ("alice\\mallory", ""), ("mallory/1", ""), ("mallory/2", "")]
+    assert len(problems) == 1 and problems[0].startswith("identity clash: 2 submissions claim 'mallory'")
+
+
+def test_gradebook_cells_never_run_as_formulas_and_logs_never_drive_the_terminal(tmp_path, capsys):
+    from grader.cli import main
+    lab = types.SimpleNamespace(questions=[])        # gradebook_csv reads the question names only
+    rows = [{"student": s, "questions": [], "score": 0.0, "max_score": 0.0, "status": "error",
+             "message": m} for s, m in [("=1+1", "-2+3"), ("@SUM(A1:A9)", "ok"),
+                                        ('=HYPERLINK("http://evil","x")', "+1")]]
+    table = list(csv.reader(io.StringIO(gradebook_csv(rows, lab))))
+    assert [r[0] for r in table[1:]] == ["'=1+1", "'@SUM(A1:A9)", "'=HYPERLINK(\"http://evil\",\"x\")"]
+    assert [r[-1] for r in table[1:]] == ["'-2+3", "ok", "'+1"]
+    (tmp_path / "\x1b[2J\x1b]0;pwned\x07.ipynb").write_text("{")
+    main(["-q", "grade", str(LAB_DIR), str(tmp_path / "\x1b[2J\x1b]0;pwned\x07.ipynb"),
+          "--out", str(tmp_path / "out"), "--timeout", "3", "--memory", "256"])
+    err = capsys.readouterr().err
+    assert "\\x1b[2J\\x1b]0;pwned\\x07" in err and "\x1b" not in err and "\x07" not in err
+
+
+def test_undecodable_names_and_huge_numbers_are_one_rows_problem(tmp_path):
+    """A file name that is not UTF-8 and a notebook with a 5000-digit integer once ended
+    the batch (UnicodeEncodeError writing results, ValueError from the digit limit)."""
+    subs = tmp_path / "subs"
+    subs.mkdir()
+    nb = _honest_notebook(subs / "digits.ipynb")
+    text = nb.read_text()
+    nb.write_text(text.replace('"metadata": {}', '"metadata": {"n": ' + "7" * 5000 + "}", 1))
+    os.rename(_honest_notebook(subs / "x.ipynb"), os.fsencode(subs) + b"/caf\xe9.ipynb")
+    report = grade(str(LAB_DIR), [str(subs)], out=tmp_path / "out", timeout=5, memory_mb=256,
+                   progress=False)
+    by = {r["student"]: r for r in report.results}
+    assert set(by) == {"caf\\xe9", "digits"}
+    assert by["caf\\xe9"]["score"] == 10.0
+    assert by["digits"]["status"] == "error" and "a number too long to read" in by["digits"]["message"]
+    assert "caf\\xe9" in (tmp_path / "out" / "gradebook.csv").read_text(encoding="utf-8")
+
+
+def test_zip_members_are_streamed_not_held(tmp_path, monkeypatch):
+    """40 members of 4 MB (a 3.9 MB zip once took 4.1 GB): collecting holds one member at
+    a time, and an archive's total is bounded."""
+    import tracemalloc
+
+    import grader.submissions as submissions
+    member = json.dumps({"cells": [], "metadata": {"pad": " " * (4 << 20)}, "nbformat": 4})
+    with zipfile.ZipFile(tmp_path / "canvas.zip", "w", zipfile.ZIP_DEFLATED) as zf:
+        for k in range(40):
+            zf.writestr(f"s{k:02d}_1_2_lab.ipynb", member)
+    tracemalloc.start()
+    found, _ = collect([tmp_path / "canvas.zip"])
+    peak = tracemalloc.get_traced_memory()[1]
+    tracemalloc.stop()
+    assert len(found) == 40 and peak < 24 << 20, peak      # 160 MB of members
+    monkeypatch.setattr(submissions, "MAX_ARCHIVE_BYTES", 10 << 20)
+    found, problems = collect([tmp_path / "canvas.zip"])
+    assert len(found) == 2 and any("bytes of notebooks" in p for p in problems)
+
+
+def test_instructor_mistakes_exit_2_with_one_line(tmp_path, capsys):
+    from grader.cli import main
+    sub = _honest_notebook(tmp_path / "ok.ipynb")
+    (tmp_path / "file").write_text("x")
+    broken = tmp_path / "lab"
+    shutil.copytree(LAB_DIR, broken)
+    (broken / "master.ipynb").unlink()
+    os.symlink("/proc/self/mem", broken / "master.ipynb")      # exists, reading fails (EIO)
+    cases = [(["--out", str(tmp_path / "file")], "is not a folder"),
+             (["--out", str(tmp_path / "o"), "--timeout", "inf"], "timeout must be a number"),
+             (["--out", "/proc/grader-out"], "cannot be written")]
+    for extra, expected in cases:
+        assert main(["grade", str(LAB_DIR), str(sub)] + extra) == 2
+        err = capsys.readouterr().err.strip().split("\n")
+        assert len(err) == 1 and expected in err[0], err
+    assert main(["grade", str(broken), str(sub), "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err.strip().split("\n")
+    assert len(err) == 1 and "the lab cannot be read" in err[0], err
+
+
+def test_an_unreadable_submission_is_one_row(tmp_path):
+    ok = _honest_notebook(tmp_path / "ok.ipynb")
+    os.symlink("/proc/self/mem", tmp_path / "bad.ipynb")
+    report = grade(str(LAB_DIR), [str(ok), str(tmp_path / "bad.ipynb")], out=tmp_path / "out",
+                   timeout=5, memory_mb=256, progress=False)
+    by = {r["student"]: r for r in report.results}
+    assert by["ok"]["score"] == 10.0
+    assert by["bad"]["status"] == "error" and "cannot be read" in by["bad"]["message"]
