@@ -113,3 +113,14 @@ def test_a_parser_bomb_is_refused_before_parsing(corpus_run):
     report, _, _, _ = corpus_run
     result = next(r for r in report.results if r["student"] == "parser_bomb")
     assert "more than 600000 JSON values" in result["questions"][3]["reason"]
+
+
+def test_large_answers_and_error_names_stay_small(corpus_run):
+    """A 3 MB exception type name and a list of three 1e6-element arrays leave results
+    files of a few kilobytes: both are bounded before the parent holds them."""
+    report, _, _, _ = corpus_run
+    for name in ("hostile_parent_inputs", "huge_bool_lists"):
+        assert (report.out / "results" / f"{name}.json").stat().st_size < 200_000, name
+    result = next(r for r in report.results if r["student"] == "hostile_parent_inputs")
+    assert all(len(m) <= 402 for m in result["cells"].values())
+    assert any("\\ud800 lone surrogate" in m for m in result["cells"].values())

@@ -322,3 +322,31 @@ def test_an_unreadable_submission_is_one_row(tmp_path):
     by = {r["student"]: r for r in report.results}
     assert by["ok"]["score"] == 10.0
     assert by["bad"]["status"] == "error" and "cannot be read" in by["bad"]["message"]
+
+
+def test_the_static_scan_is_bounded_in_size_and_time():
+    """150,000 chains in 4.4 MB once took 21.6 minutes of the parent's CPU: the scan stops
+    at its size and time budgets and says which cells it left (run-time tripwires hold)."""
+    import time
+
+    from grader.forbidden import scan_cells
+    forbid = ["coolref.thermal.newton_temperature"]
+    chain = "coolref.thermal.cooling_curve.x.y\n"
+    cells = [(i, "import coolref\n" + chain * 5000) for i in range(30)]    # 30 x 170 kB
+    start = time.monotonic()
+    found = scan_cells(cells, forbid, max_chars=10**9, max_seconds=0.5)
+    assert time.monotonic() - start < 5.0
+    assert found == {} and found.skipped and found.skipped[-1] == 29
+    found = scan_cells([(0, "x = 1\n" * 10), (1, "y = 2\n" * 400_000), (2, "z = 3")], forbid,
+                       max_chars=1_000_000)
+    assert found.skipped == [1, 2]
+
+
+def test_cells_left_unscanned_are_named_in_the_row(tmp_path, monkeypatch):
+    from grader import runner
+    from grader.forbidden import scan_cells
+    monkeypatch.setattr(runner, "scan_cells", functools.partial(scan_cells, max_chars=10))
+    sub = _honest_notebook(tmp_path / "ok.ipynb")
+    (result,) = grade(str(LAB_DIR), [str(sub)], out=tmp_path / "out", timeout=5, memory_mb=256,
+                      progress=False).results
+    assert result["score"] == 10.0 and "not scanned for forbidden names" in result["message"]
