@@ -6,7 +6,8 @@ Modules, one concept each: ``parameters`` (every value with unit and source), ``
 (values the thesis does not give), ``plant`` (the ODE right-hand side), ``controllers`` (PID,
 P-only), ``linearize`` (state-space model and LQR), ``five_node`` (Appendix G network),
 ``future`` (hydraulic coolant pump and electric valve), ``profiles`` (Table A.2), ``simulate``,
-``results``, ``validation`` and ``plotting``.
+``results``, ``validation``, ``plotting``, and ``equations`` (which functions compute which
+thesis equation, so that a lab forbidding one forbids them all).
 
 Examples
 --------
