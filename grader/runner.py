@@ -333,7 +333,7 @@ def grade_submission(submission, loaded, server, settings):
     try:
         result = _grade(submission, loaded, server, settings)
     except Exception as exc:  # a grader bug must cost this row only, never the batch
-        log.exception("grading %s failed", submission.source)
+        log.error("%s: internal grader error (%s: %s)", submission.source, type(exc).__name__, exc)
         result = _blank_result(submission, loaded, settings)
         result["message"] = f"internal grader error: {type(exc).__name__}"
     result["elapsed_s"] = round(time.monotonic() - started, 4)

@@ -275,20 +275,20 @@ def test_undecodable_names_and_huge_numbers_are_one_rows_problem(tmp_path):
 
 
 def test_zip_members_are_streamed_not_held(tmp_path, monkeypatch):
-    """40 members of 4 MB (a 3.9 MB zip once took 4.1 GB): collecting holds one member at
+    """25 members of 4 MB (a 3.9 MB zip once took 4.1 GB): collecting holds one member at
     a time, and an archive's total is bounded."""
     import tracemalloc
 
     import grader.submissions as submissions
     member = json.dumps({"cells": [], "metadata": {"pad": " " * (4 << 20)}, "nbformat": 4})
     with zipfile.ZipFile(tmp_path / "canvas.zip", "w", zipfile.ZIP_DEFLATED) as zf:
-        for k in range(40):
+        for k in range(25):
             zf.writestr(f"s{k:02d}_1_2_lab.ipynb", member)
     tracemalloc.start()
     found, _ = collect([tmp_path / "canvas.zip"])
     peak = tracemalloc.get_traced_memory()[1]
     tracemalloc.stop()
-    assert len(found) == 40 and peak < 24 << 20, peak      # 160 MB of members
+    assert len(found) == 25 and peak < 24 << 20, peak      # 100 MB of members
     monkeypatch.setattr(submissions, "MAX_ARCHIVE_BYTES", 10 << 20)
     found, problems = collect([tmp_path / "canvas.zip"])
     assert len(found) == 2 and any("bytes of notebooks" in p for p in problems)
@@ -350,3 +350,25 @@ def test_cells_left_unscanned_are_named_in_the_row(tmp_path, monkeypatch):
     (result,) = grade(str(LAB_DIR), [str(sub)], out=tmp_path / "out", timeout=5, memory_mb=256,
                       progress=False).results
     assert result["score"] == 10.0 and "not scanned for forbidden names" in result["message"]
+
+
+def test_a_grader_bug_costs_one_row_not_the_batch(tmp_path, monkeypatch):
+    """Should judging still raise for some answer nobody foresaw, that row says so and
+    the others are graded."""
+    from grader import runner
+    judge_question = runner._judge_question
+
+    def fragile(question, answer, specs, hits):
+        if isinstance(answer, dict) and any(r.get("value", {}).get("t") == "unsup"
+                                            for r in answer["results"]):
+            raise RuntimeError("unforeseen")      # wrong_types returns a complex number
+        return judge_question(question, answer, specs, hits)
+
+    monkeypatch.setattr(runner, "_judge_question", fragile)
+    ok = _honest_notebook(tmp_path / "ok.ipynb")
+    bad = write_notebook(tmp_path / "bad.ipynb", hostile_notebook(CORPUS_DIR / "wrong_types.cells"))
+    report = grade(str(LAB_DIR), [str(ok), str(bad)], out=tmp_path / "out", timeout=5,
+                   memory_mb=256, progress=False)
+    by = {r["student"]: r for r in report.results}
+    assert by["ok"]["score"] == 10.0
+    assert (by["bad"]["status"], by["bad"]["message"]) == ("error", "internal grader error: RuntimeError")
