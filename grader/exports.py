@@ -140,9 +140,11 @@ def gradebook_csv(results, lab):
     writer.writerow(["student"] + names + ["total", "max", "status", "message"])
     for r in results:
         scores = {q["name"]: q["score"] for q in r["questions"]}
-        writer.writerow([spreadsheet_cell(r["student"])] + [_num(scores.get(n, 0.0)) for n in names]
+        # `make demo` and instructors print the gradebook: no escape sequence survives either
+        writer.writerow([spreadsheet_cell(printable(r["student"]))]
+                        + [_num(scores.get(n, 0.0)) for n in names]
                         + [_num(r["score"]), _num(r["max_score"]), r["status"],
-                           spreadsheet_cell(r["message"])])
+                           spreadsheet_cell(printable(r["message"]))])
     return buf.getvalue()
 
 

@@ -254,6 +254,8 @@ def test_gradebook_cells_never_run_as_formulas_and_logs_never_drive_the_terminal
           "--out", str(tmp_path / "out"), "--timeout", "3", "--memory", "256"])
     err = capsys.readouterr().err
     assert "\\x1b[2J\\x1b]0;pwned\\x07" in err and "\x1b" not in err and "\x07" not in err
+    gradebook = (tmp_path / "out" / "gradebook.csv").read_text(encoding="utf-8")
+    assert "\\x1b[2J" in gradebook and "\x1b" not in gradebook
 
 
 def test_undecodable_names_and_huge_numbers_are_one_rows_problem(tmp_path):
