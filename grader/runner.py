@@ -276,7 +276,7 @@ def _judge_question(question, answer, specs, forbidden_hits):
         return out
     if question.kind == "function" and not answer["callable"]:
         out.update(status="missing", reason=f"{question.function!r} is a "
-                   f"{str(answer.get('type', 'value'))[:100]}, not a function")
+                   f"{short_text(answer.get('type'), 100) or 'value'}, not a function")
         return out
     passed = 0
     for spec, result in zip(specs, answer["results"]):
