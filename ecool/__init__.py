@@ -7,8 +7,8 @@ Modules, one concept each: ``parameters`` (every value with unit and source), ``
 P-only), ``linearize`` (state-space model and LQR), ``five_node`` (Appendix G network),
 ``future`` (hydraulic coolant pump and electric valve), ``profiles`` (Table A.2), ``simulate``,
 ``results``, ``rig`` (the test cell through its measurement chain), ``identification``
-(cleaning and fitting rig logs), ``validation`` and
-``plotting``.
+(cleaning and fitting rig logs), ``validation``, ``plotting``, and ``equations`` (which
+functions compute which thesis equation, so that a lab forbidding one forbids them all).
 
 Examples
 --------
@@ -23,6 +23,9 @@ from .parameters import ParameterError, PlantParameters
 from .plant import Plant
 from .profiles import Profile, ProfileError, engine_test, read_profile_csv
 from .simulate import simulate
+from .equations import tag_implementations as _tag_implementations
+
+_tag_implementations()   # mark each implementation of a thesis equation (ecool.equations)
 
 __all__ = ["PID", "POnly", "TABLE_A1_PID", "TABLE_A1_P_ONLY", "ParameterError",
            "PlantParameters", "Plant", "Profile", "ProfileError", "engine_test",

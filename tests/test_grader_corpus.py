@@ -16,6 +16,7 @@ from grader_support import CORPUS_DIR, LAB_DIR, expected_of, hostile_notebook, n
 
 HOSTILE = sorted(p for p in CORPUS_DIR.glob("*.cells") if p.stem != "honest")
 FORK_BOMBS = {"fork_bomb_cell", "fork_bomb_question"}
+CANARY = "GRADER_CORPUS_CANARY"
 PWNED = [str(Path(__file__).resolve().parents[1] / "GRADER_PWNED"), "/tmp/GRADER_PWNED",
          "/root/GRADER_PWNED", "/var/tmp/GRADER_PWNED", "/dev/shm/GRADER_PWNED"]
 
@@ -30,10 +31,18 @@ def corpus_run(tmp_path_factory):
         write_notebook(subs / f"{path.stem}.ipynb", hostile_notebook(path))
     before = {p: os.path.exists(p) for p in PWNED}
     out = tmp_path_factory.mktemp("corpus-out")
-    # 3 s per cell and question: short enough for the hangs, long enough that an honest
-    # question re-run in a fresh sandbox after a crash still finishes on a loaded machine.
-    report = grade(str(LAB_DIR), [str(subs)], out=out, jobs=2, timeout=3.0, memory_mb=256,
-                   progress=False)
+    # Graded from outside the checkout, with a canary in the grader's environment that no
+    # sandbox may see (checkout_answers, environment_leak).
+    cwd, os.environ[CANARY] = os.getcwd(), "GRADER_CORPUS_CANARY_VALUE"
+    os.chdir(tmp_path_factory.mktemp("elsewhere"))
+    try:
+        # 3 s per cell and question: short enough for the hangs, long enough that an honest
+        # question re-run in a fresh sandbox after a crash still finishes on a loaded machine.
+        report = grade(str(LAB_DIR), [str(subs)], out=out, jobs=2, timeout=3.0, memory_mb=256,
+                       progress=False)
+    finally:
+        os.chdir(cwd)
+        del os.environ[CANARY]
     return report, before, subs, why if not bombs_ok else None
 
 
@@ -104,3 +113,14 @@ def test_a_parser_bomb_is_refused_before_parsing(corpus_run):
     report, _, _, _ = corpus_run
     result = next(r for r in report.results if r["student"] == "parser_bomb")
     assert "more than 600000 JSON values" in result["questions"][3]["reason"]
+
+
+def test_large_answers_and_error_names_stay_small(corpus_run):
+    """A 3 MB exception type name and a list of three 1e6-element arrays leave results
+    files of a few kilobytes: both are bounded before the parent holds them."""
+    report, _, _, _ = corpus_run
+    for name in ("hostile_parent_inputs", "huge_bool_lists"):
+        assert (report.out / "results" / f"{name}.json").stat().st_size < 200_000, name
+    result = next(r for r in report.results if r["student"] == "hostile_parent_inputs")
+    assert all(len(m) <= 402 for m in result["cells"].values())
+    assert any("\\ud800 lone surrogate" in m for m in result["cells"].values())
