@@ -12,7 +12,9 @@ interpolated with a monotone piecewise-cubic (PCHIP) instead of the thesis's 6th
 References
 ----------
 1. Merritt, H. E. (1967). Hydraulic Control Systems. Wiley.
-2. Patil, R. (2012). MS thesis, Clemson University, Section 2.3 and Appendix E.
+2. Patil, R. B. (2012). *Mechatronic System Design - A Hydraulic-Based Engine Cooling System
+   Design and Refinement of a Technical Elective Mechatronics Course*. MS thesis, Clemson
+   University. Section 2.3 and Appendix E.
 3. Fritsch, F. N. and Carlson, R. E. (1980). Monotone piecewise cubic interpolation.
    SIAM J. Numer. Anal. 17(2), 238-246.
 """

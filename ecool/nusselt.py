@@ -34,9 +34,9 @@ _REFERENCES = """\
     .. [2] Sieder, E. N. and Tate, G. E. "Heat Transfer and Pressure Drop of
        Liquids in Tubes." *Industrial & Engineering Chemistry* 28(12),
        1429-1435, 1936.
-    .. [3] Patil, R. B. *Mechatronic System Design - A Hydraulic-Based Engine
-       Cooling System Design and Refinement of a Technical Elective
-       Mechatronics Course*. M.S. thesis, Clemson University, 2012.
+    .. [3] Patil, R. B. (2012). *Mechatronic System Design - A Hydraulic-Based
+       Engine Cooling System Design and Refinement of a Technical Elective
+       Mechatronics Course*. MS thesis, Clemson University.
        Eqs. (2.7)-(2.8)."""
 
 _with_references = _references(_REFERENCES)

@@ -36,9 +36,9 @@ _REFERENCES = """\
        Transfer*, 5th ed. Wiley, 2002. Section 11.4, Table 11.3.
     .. [2] Kays, W. M. and London, A. L. *Compact Heat Exchangers*, 3rd ed.
        McGraw-Hill, 1984.
-    .. [3] Patil, R. B. *Mechatronic System Design - A Hydraulic-Based Engine
-       Cooling System Design and Refinement of a Technical Elective
-       Mechatronics Course*. M.S. thesis, Clemson University, 2012.
+    .. [3] Patil, R. B. (2012). *Mechatronic System Design - A Hydraulic-Based
+       Engine Cooling System Design and Refinement of a Technical Elective
+       Mechatronics Course*. MS thesis, Clemson University.
        Eqs. (2.4)-(2.9)."""
 
 
