@@ -8,6 +8,7 @@ import argparse
 import logging
 import os
 import sys
+import time
 
 from .controllers import TABLE_A1_P_ONLY, TABLE_A1_PID
 from .parameters import ParameterError
@@ -45,6 +46,7 @@ def simulate_command(*, test=None, profile=None, controller="pid", fidelity="red
     from .plotting import plot_run
     from .simulate import simulate
 
+    start = time.perf_counter()
     prof = engine_test(test) if test is not None else read_profile_csv(profile)
     for path in (out, plot):
         if path and os.path.exists(path) and not force:
@@ -54,6 +56,9 @@ def simulate_command(*, test=None, profile=None, controller="pid", fidelity="red
     run.to_csv(out, overwrite=force)
     if plot:
         plot_run(run).savefig(plot, dpi=110)
+    written = f"{out} ({len(run.t)} rows)" + (f" and {plot}" if plot else "")
+    print(f"wrote {written}: {run.t[-1] - run.t[0]:.0f} s simulated in "
+          f"{time.perf_counter() - start:.2f} s wall time")
     return run
 
 
@@ -62,8 +67,8 @@ def validate_command(*, out="docs/validation.md"):
     from .validation import format_table, write_report
 
     targets = write_report(out)
-    print(_terminal(format_table(targets)))
-    print(f"\n{sum(t.passed for t in targets)} of {len(targets)} targets met; report: {out}")
+    _print_targets(targets, out)
+    print(f"report: {out}")
     return targets
 
 
@@ -71,7 +76,7 @@ def demo_command(*, out="out"):
     """Test 1 under PID and under P-only, the validation table, figures in ``out``."""
     from .plotting import plot_comparison, plot_run
     from .simulate import simulate
-    from .validation import write_report, format_table
+    from .validation import write_report
 
     os.makedirs(out, exist_ok=True)
     prof = engine_test(1)
@@ -80,17 +85,30 @@ def demo_command(*, out="out"):
         run = simulate(prof, ctrl)
         runs[label] = run
         run.to_csv(os.path.join(out, f"test1_{label}.csv"), overwrite=True)
-        plot_run(run).savefig(os.path.join(out, f"test1_{label}.png"), dpi=110)
+        if label != "pid":   # the report below draws test 1 under PID as test1_pid.png
+            plot_run(run).savefig(os.path.join(out, f"test1_{label}.png"), dpi=110)
         mean_e, _ = run.steady_state_error(2273, 2373)
         print(f"test 1, {label:6s}: |e_Te| at 2323 s = {mean_e:.2f} K, "
               f"wall time {run.stats['wall_s'] * 1e3:.0f} ms for {prof.t_end:.0f} s simulated")
     plot_comparison(list(runs.values()), "T_e_K", ["PID (Table A.1)", "P-only (Table A.1)"],
                     "engine temperature [°C]", "Test 1", 273.15).savefig(
         os.path.join(out, "test1_pid_vs_p.png"), dpi=110)
-    targets = write_report(os.path.join(out, "validation.md"))
+    report = os.path.join(out, "validation.md")
+    targets = write_report(report, figures_dir=out)
     print()
+    _print_targets(targets, report)
+    print(f"report and figures in {out}/")
+
+
+def _print_targets(targets, report):
+    """The targets' table, the count met, and one line on the P-only rows not met."""
+    from .validation import format_table, p_only_explanation
+
     print(_terminal(format_table(targets)))
-    print(f"\n{sum(t.passed for t in targets)} of {len(targets)} targets met; figures in {out}/")
+    print(f"\n{sum(t.passed for t in targets)} of {len(targets)} targets met")
+    note = p_only_explanation(targets, report)
+    if note:
+        print(note)
 
 
 def _terminal(markdown):
@@ -99,7 +117,9 @@ def _terminal(markdown):
 
 
 def build_parser():
-    parser = argparse.ArgumentParser(prog="ecool", description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(
+        prog="ecool", description="Simulate the hydraulic-fan engine cooling plant of the thesis, "
+        "measure it against the thesis's validation targets, or run the demo.")
     parser.add_argument("-v", "--verbose", action="store_true", help="log solver progress")
     sub = parser.add_subparsers(dest="command", required=True)
     sim = sub.add_parser("simulate", help="simulate a test or a profile CSV")
@@ -118,9 +138,11 @@ def build_parser():
     sim.add_argument("--plot", help="figure (PNG) to write")
     sim.add_argument("--force", action="store_true", help="overwrite existing outputs")
     val = sub.add_parser("validate", help="thesis targets beside the model; writes the report")
-    val.add_argument("--out", default="docs/validation.md")
+    val.add_argument("--out", default="docs/validation.md",
+                     help="report to write, in an existing folder (default: docs/validation.md, "
+                          "run from the repository root)")
     demo = sub.add_parser("demo", help="test 1 under PID and P-only, validation, figures")
-    demo.add_argument("--out", default="out")
+    demo.add_argument("--out", default="out", help="output folder (default: out)")
     return parser
 
 

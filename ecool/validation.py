@@ -20,7 +20,7 @@ from .simulate import simulate
 from .units import rpm_to_rad_s
 
 __all__ = ["Target", "TABLE_2_1", "validation_targets", "format_table", "write_report",
-           "DELAY_CELLS"]
+           "DELAY_CELLS", "p_only_explanation"]
 
 # Table 2.1: test -> (event time [s], engine speed [rpm], |e_Te| [K]).
 TABLE_2_1 = {1: (2323, 1935, 0.25), 2: (2717, 2308, 0.32), 3: (2694, 2143, 0.44),
@@ -200,17 +200,82 @@ find the error from the final value theorem and compare.
 """
 
 
+def p_only_explanation(targets, report):
+    """One line on the unmet P-only rows of Table 2.1, for the terminal; None if all are met.
+
+    Parameters
+    ----------
+    targets : list of Target
+        As measured by :func:`validation_targets`.
+    report : str
+        Path of the written report, whose P-only note the line points at.
+
+    Returns
+    -------
+    str or None
+    """
+    unmet = [t for t in targets if t.name.startswith("P-only") and not t.passed]
+    if not unmet:
+        return None
+    tests = ", ".join(t.name.rsplit(" ", 1)[-1] for t in unmet)
+    errors = [float(t.model.split()[0]) for t in unmet]
+    return (f"not met, P-only tests {tests}: the pure P law of Table A.1 (K_P 0.238 V/K, no bias) "
+            f"holds the fan only by a standing error e = V_f/K_P ({min(errors):.0f}-"
+            f"{max(errors):.0f} K here), so it cannot give Table 2.1's 1.45-1.91 K; see the "
+            f"P-only note in {report}")
+
+
+_HEADING = "# Validation report"
+
+
+def _check_destination(path):
+    """Write only into an existing folder, and overwrite only a report written here before.
+
+    ``ecool validate`` run elsewhere than the repository would otherwise create ``docs/``
+    in that working directory, or replace someone's own ``docs/validation.md``.
+    """
+    folder = os.path.dirname(os.path.abspath(path))
+    if not os.path.isdir(folder):
+        raise FileNotFoundError(
+            f"{path}: the folder {folder} does not exist; the report is written only into an "
+            "existing folder (the default docs/validation.md is the repository's: run from the "
+            "repository root, or pass --out FILE)")
+    if os.path.exists(path):
+        with open(path, encoding="utf-8", errors="replace") as fh:
+            first = fh.readline().rstrip("\n")
+        if first != _HEADING:
+            raise FileExistsError(f"{path}: exists and is not a report written by ecool validate "
+                                  f"(its first line is not {_HEADING!r}); refusing to overwrite it")
+    return folder
+
+
 def write_report(path, figures_dir=None, params=None):
     """Measure the targets and write the Markdown report with its figures.
+
+    Parameters
+    ----------
+    path : str
+        The report (Markdown); its folder must exist, and an existing file there must be a
+        report written before by this function.
+    figures_dir : str, optional
+        Where the figures go (created); ``figures/`` beside the report by default.
+    params : PlantParameters, optional
 
     Returns
     -------
     list of Target
+
+    Raises
+    ------
+    FileNotFoundError
+        If the report's folder does not exist.
+    FileExistsError
+        If ``path`` exists and is not a validation report.
     """
     from .plotting import plot_comparison, plot_run
 
+    folder = _check_destination(path)
     targets, runs = validation_targets(params)
-    folder = os.path.dirname(os.path.abspath(path))
     figures_dir = figures_dir or os.path.join(folder, "figures")
     os.makedirs(figures_dir, exist_ok=True)
     figs = {
@@ -225,7 +290,7 @@ def write_report(path, figures_dir=None, params=None):
     rel = os.path.relpath(figures_dir, folder)
     passed = sum(t.passed for t in targets)
     body = [
-        "# Validation report",
+        _HEADING,
         "",
         "Written by `ecool validate`: each target of Patil (2012) beside the model's value, "
         "measured now. Reduced fidelity unless stated; Table A.1 gains; thesis parameters "
