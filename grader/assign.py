@@ -2,8 +2,10 @@
 
 Writes::
 
-    OUT/student/<lab>.ipynb         solutions stubbed, removed cells dropped, outputs cleared,
-                                    a self-check cell after each question
+    OUT/student/<lab>.ipynb         an install cell first (installs ecool-labs where it is
+                                    missing: Colab, a fresh environment), solutions stubbed,
+                                    removed cells dropped, outputs cleared, a self-check cell
+                                    after each question
     OUT/student/<lab>.checks.json   public cases with expected outputs, tolerances, hints
     OUT/autograder/manifest.json    lab name, version, questions and points, forbidden names
                                     (for the instructor; grading reads the lab folder itself)
@@ -12,8 +14,11 @@ Nothing hidden is written to ``OUT/student``: no solution line, no hidden case.
 """
 
 import copy
+import importlib.metadata
+import json
 import logging
 from pathlib import Path
+from urllib.parse import unquote, urlparse
 
 from .cases import build_cases
 from .exports import atomic_write, dumps
@@ -21,10 +26,33 @@ from .labs import load_lab
 from .notebook import code_cell, student_cells, question_of_cell, cell_source, markdown_cell
 from .protocol import encode_value
 
-__all__ = ["assign", "public_checks", "CHECKS_SUFFIX"]
+__all__ = ["assign", "public_checks", "install_cell", "default_install_source", "CHECKS_SUFFIX",
+           "DISTRIBUTION"]
 
 log = logging.getLogger(__name__)
 CHECKS_SUFFIX = ".checks.json"
+DISTRIBUTION = "ecool-labs"
+INSTALL = '''\
+# Set-up: installs ecool-labs where it is missing (Google Colab, a fresh environment); where it
+# is installed (make lab, the grading sandbox) this cell only checks that it is there.
+ECOOL_LABS_FROM = {source!r}  # chosen by your instructor (grader assign --install-from)
+import sys
+if sys.platform == "emscripten":
+    print("JupyterLite (Pyodide): the simulations and check() run in this browser tab, but "
+          "this cell cannot pip-install ecool-labs here: the course's JupyterLite site must "
+          "ship it. Grading runs on your instructor's machine, in a sandbox (separate, "
+          "resource-limited processes) that a browser cannot provide.")
+try:
+    import grader  # ecool-labs installs grader and ecool together; the sandbox has its own grader
+except ImportError:
+    if sys.platform == "emscripten":
+        raise
+    import importlib, subprocess
+    print("installing ecool-labs from", ECOOL_LABS_FROM, "(a minute or two) ...")
+    subprocess.run([sys.executable, "-m", "pip", "install", "--quiet", ECOOL_LABS_FROM], check=True)
+    importlib.invalidate_caches()
+    import grader
+'''
 SETUP = ('# Self-check: run your functions on the public cases (grading also uses hidden ones).\n'
          'GRADER_LAB = "{name}"\n'
          "from grader import check")
@@ -57,11 +85,63 @@ def public_checks(loaded):
     return {"lab": lab.name, "version": loaded.version, "questions": questions}
 
 
-def _student_notebook(loaded):
+def default_install_source():
+    """Where this installation of ecool-labs came from, as a pip requirement.
+
+    Read from the installation's ``direct_url.json`` (PEP 610): a git URL pinned to the
+    installed commit, an archive or wheel URL, or a local folder (an editable checkout,
+    which only this machine can install from).
+
+    Returns
+    -------
+    str or None
+        The pip source; None when the installation records no origin.
+    """
+    # A source checkout's own metadata folder (ecool_labs.egg-info) may come first on the path
+    # and records no origin: take the first installation that does.
+    texts = (d.read_text("direct_url.json") for d in importlib.metadata.distributions(name=DISTRIBUTION))
+    try:
+        origin = json.loads(next((t for t in texts if t), "{}"))
+    except ValueError:
+        origin = {}
+    url = origin.get("url", "")
+    vcs = origin.get("vcs_info")
+    if vcs and url:
+        return f"{vcs.get('vcs', 'git')}+{url}@{vcs.get('commit_id') or vcs.get('requested_revision')}"
+    if url.startswith("file://"):
+        return unquote(urlparse(url).path)
+    return url or None
+
+
+def install_cell(source):
+    """The handout's first cell: install ecool-labs from ``source`` when it is missing.
+
+    Parameters
+    ----------
+    source : str
+        A pip requirement: a git URL (``git+https://...@tag``), a wheel URL or path, or a
+        local folder.
+
+    Returns
+    -------
+    dict
+        A code cell tagged ``install``.
+
+    Raises
+    ------
+    ValueError
+        If ``source`` is empty or spans lines.
+    """
+    if not isinstance(source, str) or not source.strip() or "\n" in source:
+        raise ValueError(f"install source must be one pip requirement (a URL or a path); got {source!r}")
+    return code_cell(INSTALL.format(source=source.strip()), tags=["install"])
+
+
+def _student_notebook(loaded, install):
     lab, master = loaded.lab, loaded.master
     stubs = {q.name: q.stub or f"define {q.function}" for q in lab.questions}
     cells = student_cells(master, stubs=stubs, where=lab.master)
-    out = [code_cell(SETUP.format(name=lab.name))]
+    out = [install, code_cell(SETUP.format(name=lab.name))]
     for cell in cells:
         out.append(cell)
         if cell["cell_type"] == "code":
@@ -81,7 +161,7 @@ def _student_notebook(loaded):
     return nb
 
 
-def assign(lab, *, out, labs_dir=None):
+def assign(lab, *, out, labs_dir=None, install_from=None):
     """Build the student handout of ``lab`` into ``out``.
 
     Parameters
@@ -92,6 +172,9 @@ def assign(lab, *, out, labs_dir=None):
         Output folder (created).
     labs_dir : str, optional
         Labs root for lab names.
+    install_from : str, optional
+        Pip source of ecool-labs for the handout's install cell (a git URL, a wheel URL or
+        path); :func:`default_install_source` when omitted.
 
     Returns
     -------
@@ -101,7 +184,17 @@ def assign(lab, *, out, labs_dir=None):
     Raises
     ------
     LabNotFoundError, AuthoringError
+    ValueError
+        If no install source is given or known, or it is not one pip requirement.
     """
+    source = default_install_source() if install_from is None else install_from
+    if source is None:
+        raise ValueError(f"cannot tell where {DISTRIBUTION} was installed from: pass "
+                         "--install-from with a git URL, a wheel URL or a path")
+    if install_from is None and "://" not in source:
+        log.warning("the handout installs %s from %s, which only this machine can reach; "
+                    "for Colab pass --install-from with a git or wheel URL", DISTRIBUTION, source)
+    install = install_cell(source)
     loaded = load_lab(lab, labs_dir=labs_dir)
     out = Path(out)
     student, autograder = out / "student", out / "autograder"
@@ -110,8 +203,7 @@ def assign(lab, *, out, labs_dir=None):
     name = loaded.lab.name
     paths = {"notebook": student / f"{name}.ipynb", "checks": student / f"{name}{CHECKS_SUFFIX}",
              "manifest": autograder / "manifest.json"}
-    import json
-    atomic_write(paths["notebook"], json.dumps(_student_notebook(loaded), indent=1, ensure_ascii=False) + "\n")
+    atomic_write(paths["notebook"], json.dumps(_student_notebook(loaded, install), indent=1, ensure_ascii=False) + "\n")
     atomic_write(paths["checks"], dumps(public_checks(loaded)))
     manifest = {"lab": name, "version": loaded.version, "lab_folder": loaded.folder.name,
                 "max_score": loaded.lab.max_points,

@@ -17,13 +17,18 @@ log = logging.getLogger("grader")
 
 def build_parser():
     """Return the argument parser of the ``grader`` command."""
-    parser = argparse.ArgumentParser(prog="grader", description=__doc__.split("\n")[0])
+    parser = argparse.ArgumentParser(
+        prog="grader", description="Write student handouts of a lab and grade submissions in "
+        "sandboxes.")
     parser.add_argument("--labs", default=None, help="folder holding the labs (default: ./labs)")
     parser.add_argument("-q", "--quiet", action="store_true", help="warnings only, no progress bar")
     sub = parser.add_subparsers(dest="command", required=True)
     a = sub.add_parser("assign", help="write the student notebook and self-check file")
     a.add_argument("lab", help="lab name or folder")
     a.add_argument("--out", required=True, help="output folder")
+    a.add_argument("--install-from", metavar="SOURCE",
+                   help="where the handout's install cell gets ecool-labs (a git URL, a wheel "
+                        "URL or path; default: where this installation came from)")
     g = sub.add_parser("grade", help="grade submissions in sandboxes")
     g.add_argument("lab", help="lab name or folder")
     g.add_argument("submissions", nargs="+", help="notebooks, folders or zip archives")
@@ -58,7 +63,8 @@ def main(argv=None):
     try:
         if args.command == "assign":
             from .assign import assign
-            paths = assign(args.lab, out=args.out, labs_dir=args.labs)
+            paths = assign(args.lab, out=args.out, labs_dir=args.labs,
+                           install_from=args.install_from)
             log.info("student notebook: %s", paths["notebook"])
             return 0
         from .grade import grade

@@ -57,8 +57,8 @@ def test_outputs_cleared_metadata_kept_and_check_cells_added(handout):
     sources = [cell_source(c) for c in code]
     for q in ("q1", "q2", "q3", "q4", "q5", "q6"):
         assert f'check("{q}")' in sources
-    assert "from grader import check" in sources[0]
-    assert 'raise NotImplementedError("q1: write this part")' in sources[2]
+    assert "ECOOL_LABS_FROM" in sources[0] and "from grader import check" in sources[1]
+    assert 'raise NotImplementedError("q1: write this part")' in sources[3]
 
 
 def test_manifest_lists_questions_and_points(handout):
