@@ -4,7 +4,7 @@ VENV   ?= .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 
-.PHONY: demo test test-slow bench install clean
+.PHONY: demo test test-slow bench install lab docs clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -13,6 +13,20 @@ $(STAMP): pyproject.toml
 	touch $(STAMP)
 
 install: $(STAMP)
+
+$(VENV)/.installed-%: $(STAMP)
+	$(PY) -m pip install --quiet -e '.[test,$*]'
+	touch $@
+
+# JupyterLab on the labs folder (a browser tab opens; stop it with Ctrl-C). In a container
+# running as root, Jupyter needs --allow-root.
+lab: $(VENV)/.installed-lab
+	$(VENV)/bin/jupyter lab $(LAB_ARGS) $$([ "$$(id -u)" = 0 ] && echo --allow-root) labs
+
+# The documentation site in docs/_build/html: docs/ and every lab master executed; a broken
+# cross-reference or a cell that raises fails the build.
+docs: $(VENV)/.installed-docs
+	MPLBACKEND=Agg $(PY) -m sphinx -n -W --keep-going -q -b html -c docs . docs/_build/html
 
 demo: $(STAMP)
 	MPLBACKEND=Agg $(PY) -m ecool demo --out out
@@ -37,4 +51,4 @@ bench: $(STAMP)
 	MPLBACKEND=Agg $(PY) benchmarks/run_all.py
 
 clean:
-	rm -rf $(VENV) out .pytest_cache
+	rm -rf $(VENV) out .pytest_cache docs/_build docs/_generated docs/_api

@@ -1,7 +1,7 @@
 """Every statistic of the coordinator's report, per term and goal and pooled over terms.
 
-One job: run the procedures of :mod:`assessment.stats` on each :class:`~assessment.paired.
-GoalScores` and collect one flat row (a ``dict``) per term × goal, plus the notes a reader needs
+One job: run the procedures of :mod:`assessment.stats` on each
+:class:`~assessment.paired.GoalScores` and collect one flat row (a ``dict``) per term × goal, plus the notes a reader needs
 (who was excluded, which statistics are undefined and why). Holm's correction runs over the goals
 of each term; the pooled "improvement" is the average of the terms' improvements, the figure
 Patil (2012), Sec. 3.3, reports.

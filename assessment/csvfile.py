@@ -56,7 +56,7 @@ class CsvTable:
         Returns
         -------
         int
-            Position of the column in :attr:`header`.
+            Position of the column in ``header``.
 
         Raises
         ------

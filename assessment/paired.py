@@ -28,7 +28,7 @@ class GoalScores:
     term, goal : str
         What the scores are of.
     phases : list of str
-        Column order of :attr:`values`.
+        Column order of ``values``.
     values : numpy.ndarray, shape (n, k)
         Goal scores ``[points]`` of the *n* complete students in the *k* phases.
     items : numpy.ndarray, shape (n, k, m), or None
@@ -116,10 +116,10 @@ def goal_scores(survey, *, pooled=True, keep_items=False, item_sums=True):
     pooled : bool, optional
         Also stack the terms (default True).
     keep_items : bool, optional
-        Keep every answer in :attr:`GoalScores.items` (default False: only the per-item sums
-        that Cronbach's α needs, :attr:`GoalScores.item_sums`).
+        Keep every answer in ``GoalScores.items`` (default False: only the per-item sums
+        that Cronbach's α needs, ``GoalScores.item_sums``).
     item_sums : bool, optional
-        Compute :attr:`GoalScores.item_sums` (default True; False when only the goal scores
+        Compute ``GoalScores.item_sums`` (default True; False when only the goal scores
         are wanted, e.g. for the ANOVA alone: :func:`assessment.analysis.analyze_scores`
         then needs ``keep_items=True`` for Cronbach's α).
 

@@ -2,15 +2,15 @@
 
 Files written in ``out``:
 
-=======================  ======================================================================
-``means.md``, ``.csv``   Table 3.1 layout: mean (SD) per term, phase and goal
-``f_tests.md``, ``.csv`` Table 3.2 layout: F (p) per term and goal, with n
-``statistics.csv``       every statistic, one row per term × goal, full precision
-``means.png``            means with 95 % CIs per goal and term
-``differences.png``      paired differences per goal and term
-``report.md``            one page: what was analysed, both tables, effect sizes, notes
-``report.json``          the machine-readable result (keys in ``docs/assessment.md``)
-=======================  ======================================================================
+========================  ====================================================================
+``means.md``, ``.csv``    Table 3.1 layout: mean (SD) per term, phase and goal
+``f_tests.md``, ``.csv``  Table 3.2 layout: F (p) per term and goal, with n
+``statistics.csv``        every statistic, one row per term × goal, full precision
+``means.png``             means with 95 % CIs per goal and term
+``differences.png``       paired differences per goal and term
+``report.md``             one page: what was analysed, both tables, effect sizes, notes
+``report.json``           the machine-readable result (keys in ``docs/assessment.md``)
+========================  ====================================================================
 
 Input files are never overwritten: asking to write over one is an error.
 """

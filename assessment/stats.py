@@ -453,7 +453,7 @@ def wilcoxon(pre, post):
     ``method="asymptotic", correction=False``; R's ``wilcox.test`` corrects by default):
 
     .. math::
-        z = rac{T^+ - m(m+1)/4}
+        z = \frac{T^+ - m(m+1)/4}
                  {\sqrt{m(m+1)(2m+1)/24 - \sum_j (t_j^3 - t_j)/48}}
 
     If every difference is zero (:math:`m = 0`) the result is ``W = 0``, ``p = 1``,

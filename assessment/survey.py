@@ -62,7 +62,7 @@ class Survey:
     student, term, phase : numpy.ndarray of str
         Keys of each row.
     items : list of str
-        Item names, the columns of :attr:`scores`.
+        Item names, the columns of ``scores``.
     scores : numpy.ndarray of float, shape (rows, items)
         Answers; ``nan`` where the answer is missing.
     item_map : ItemMap
@@ -91,8 +91,8 @@ class Survey:
     scale: tuple = (1.0, 5.0)
     notes: list = field(default_factory=list)
     codes: dict = field(default_factory=dict, repr=False)
-    """Integer codes of ``student``, ``term`` (index in :attr:`terms`) and ``phase`` (index in
-    :attr:`phases`) per row, made once so that pairing needs no string comparisons."""
+    """Integer codes of ``student``, ``term`` (index in ``terms``) and ``phase`` (index in
+    ``phases``) per row, made once so that pairing needs no string comparisons."""
 
 
 def load_items(path):

@@ -140,7 +140,7 @@ def five_node_rates(temps, q_in, g, p, caps):
         Conductances from :func:`resistances`.
     p : PlantParameters
     caps : dict
-        From :func:`capacities`.
+        From ``capacities``.
 
     Returns
     -------

@@ -90,10 +90,10 @@ class Sandbox:
             data = data[n:]
 
     def recv(self, deadline):
-        """Read one message strictly; raise Timeout, Crash or :class:`ProtocolError`.
+        """Read one message strictly; raise Timeout, Crash or :class:`~grader.errors.ProtocolError`.
 
-        A line is refused as soon as it exceeds :data:`MAX_LINE` bytes or holds more than
-        :data:`~grader.protocol.MAX_TOKENS` JSON values, before it is parsed; only the
+        A line is refused as soon as it exceeds ``MAX_LINE`` bytes or holds more than
+        ``grader.protocol.MAX_TOKENS`` JSON values, before it is parsed; only the
         bytes that arrived since the last read are scanned.
         """
         while True:

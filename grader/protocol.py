@@ -289,7 +289,7 @@ def decode_message(line):
     ------
     ProtocolError
         For invalid UTF-8 or JSON, NaN/Infinity tokens, duplicate keys, no ``op``, or more
-        than :data:`MAX_TOKENS` values.
+        than ``MAX_TOKENS`` values.
     """
     raw = line if isinstance(line, bytes) else line.encode("utf-8", "surrogatepass")
     if raw.count(b",") + raw.count(b"[") + raw.count(b"{") > MAX_TOKENS:

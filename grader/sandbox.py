@@ -120,7 +120,7 @@ def scan_shared_folders(root="/", depth=SCAN_DEPTH):
     """Return the world-writable folders up to ``depth`` levels below ``root``.
 
     Called once by the fork server (as root) before any sandbox exists; every folder
-    found, and those of :data:`KNOWN_SHARED`, is made read-only in each sandbox so it
+    found, and those of ``KNOWN_SHARED``, is made read-only in each sandbox so it
     cannot carry data from one sandbox to the next. ``/proc``, ``/sys`` and ``/dev``
     are not walked; the private temporary folders are left to their own mounts.
 
