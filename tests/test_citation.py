@@ -18,7 +18,7 @@ TITLE = ("Mechatronic System Design - A Hydraulic-Based Engine Cooling System De
          "Refinement of a Technical Elective Mechatronics Course")
 CITATION = f"Patil, R. B. (2012). {TITLE}. MS thesis, Clemson University"
 SUFFIXES = {".py", ".md", ".ipynb", ".toml", ".txt", ".cfg"}
-SKIP_DIRS = {"out", "_build", "build", "node_modules", "__pycache__"}
+SKIP_DIRS = {"out", "_build", "_generated", "_api", "build", "node_modules", "__pycache__"}
 # Files that must carry the full reference (a reader meets the thesis there first).
 HOLDERS = ["README.md", "docs/index.md", "docs/model-reference.md", "docs/assessment.md",
            *sorted(str(p.relative_to(ROOT)) for p in ROOT.glob("labs/*/master.ipynb"))]
