@@ -88,14 +88,12 @@ def _api_pages():
 def _handouts():
     """Write each lab's student handout (``grader assign``) for the download links."""
     from grader.assign import assign
-    from grader.labs import load_lab
 
     out = {}
     for folder in sorted(p.parent for p in ROOT.glob("labs/*/master.ipynb")):
-        name = load_lab(str(folder)).lab.name
         paths = assign(str(folder), out=GENERATED / folder.name,
                        install_from=os.environ.get("ECOOL_LABS_INSTALL_FROM"))
-        out[folder.name] = (name, paths)
+        out[folder.name] = (paths["notebook"].stem, paths)
     return out
 
 
@@ -104,13 +102,18 @@ def _links_cell(docname, handouts):
     name, paths = handouts[folder]
     rel = Path(os.path.relpath(paths["notebook"].parent, ROOT / "labs" / folder)).as_posix()
     if HANDOUTS_GITHUB:
-        owner, repo, branch, *path = HANDOUTS_GITHUB.split("/")
+        parts = HANDOUTS_GITHUB.split("/")
+        if len(parts) < 3:
+            raise ValueError("ECOOL_LABS_HANDOUTS_GITHUB must be owner/repo/branch[/folder]; "
+                             f"got {HANDOUTS_GITHUB!r}")
+        owner, repo, branch, *path = parts
         where = "/".join(path + [f"{name}.ipynb"])
-        colab = (f"[Open the handout in Google Colab](https://colab.research.google.com/github/"
-                 f"{owner}/{repo}/blob/{branch}/{where})")
+        colab = (f"[open the handout in Google Colab](https://colab.research.google.com/github/"
+                 f"{owner}/{repo}/blob/{branch}/{where}) and upload the checks file in its "
+                 "*Files* pane")
     else:
-        colab = ("[Google Colab](https://colab.research.google.com/): *File → Upload notebook*, "
-                 "choose the handout, then upload the checks file in the *Files* pane")
+        colab = ("use [Google Colab](https://colab.research.google.com/): *File → Upload "
+                 "notebook*, choose the handout, then upload the checks file in the *Files* pane")
     text = (f"```{{note}}\nThis page is the lab's master, executed: it holds the solutions. "
             f"Students work on the handout: {{download}}`{name}.ipynb <{rel}/{name}.ipynb>` with "
             f"its self-check cases {{download}}`{name}.checks.json <{rel}/{name}.checks.json>` "
