@@ -35,7 +35,34 @@ def build_parser():
                    help="MiB per submission beyond the preloaded modules (default 512)")
     g.add_argument("--gradescope", action="store_true", help="also write Gradescope results.json")
     g.add_argument("--force", action="store_true", help="regrade submissions already graded")
+    _add_similarity(sub)
     return parser
+
+
+def _add_similarity(sub):
+    s = sub.add_parser("similarity", help="pairwise code similarity, handout code removed")
+    s.add_argument("lab", help="lab name or folder")
+    s.add_argument("submissions", nargs="+", help="notebooks, folders or zip archives")
+    s.add_argument("--out", required=True, help="output folder")
+    s.add_argument("--base", action="append", default=[], metavar="FILE",
+                   help="extra code everyone had (.py or .ipynb); repeatable")
+    s.add_argument("--k", type=int, default=15, help="tokens per k-gram (default 15)")
+    s.add_argument("--window", type=int, default=8, help="winnowing window in k-grams (default 8)")
+    s.add_argument("--common", type=int, default=10,
+                   help="ignore code found in more than this many submissions (default 10)")
+    s.add_argument("--top", type=int, default=25, help="pairs shown in the HTML page (default 25)")
+    s.add_argument("--jobs", type=int, default=1, help="processes reading submissions (default 1)")
+
+
+def _similarity(args):
+    from .similarity import Settings, similarity
+    from .similarity_report import write_report
+    report = similarity(args.lab, args.submissions, base_files=args.base, labs_dir=args.labs,
+                        jobs=args.jobs, settings=Settings(k=args.k, window=args.window, common=args.common))
+    paths = write_report(report, args.out, top=args.top)
+    log.info("%d submissions, %d pairs sharing code; report: %s", len(report.documents),
+             len(report.pairs), paths["html"])
+    return 0
 
 
 def _setup_logging(quiet):
@@ -61,6 +88,8 @@ def main(argv=None):
             paths = assign(args.lab, out=args.out, labs_dir=args.labs)
             log.info("student notebook: %s", paths["notebook"])
             return 0
+        if args.command == "similarity":
+            return _similarity(args)
         from .grade import grade
         report = grade(args.lab, args.submissions, out=args.out, jobs=args.jobs, timeout=args.timeout,
                        memory_mb=args.memory, gradescope=args.gradescope, force=args.force,
