@@ -35,6 +35,10 @@ def build_parser():
                    help="MiB per submission beyond the preloaded modules (default 512)")
     g.add_argument("--gradescope", action="store_true", help="also write Gradescope results.json")
     g.add_argument("--force", action="store_true", help="regrade submissions already graded")
+    g.add_argument("--canvas-assignment-id", type=int, default=None, metavar="ID",
+                   help="Canvas id of the assignment, for the header of canvas_import.csv")
+    g.add_argument("--lms-points", type=float, default=None, metavar="P",
+                   help="points of the LMS assignment: totals in the LMS files are rescaled to it")
     _add_similarity(sub)
     return parser
 
@@ -91,9 +95,11 @@ def main(argv=None):
         if args.command == "similarity":
             return _similarity(args)
         from .grade import grade
+        from .lms import LmsOptions
+        lms = LmsOptions(canvas_assignment=args.canvas_assignment_id, points=args.lms_points)
         report = grade(args.lab, args.submissions, out=args.out, jobs=args.jobs, timeout=args.timeout,
                        memory_mb=args.memory, gradescope=args.gradescope, force=args.force,
-                       labs_dir=args.labs, progress=not args.quiet)
+                       labs_dir=args.labs, progress=not args.quiet, lms=lms)
     except GraderError as exc:
         log.error("%s", exc)
         return 2

@@ -8,6 +8,8 @@ Output folder layout::
     OUT/grades.json                everything: lab, settings, every result (instructor only)
     OUT/gradescope/<student>/results.json   with gradescope=True
     OUT/results.json               with gradescope=True and exactly one submission
+    OUT/canvas_import.csv          Canvas gradebook import, for submissions from a Canvas download
+    OUT/moodle_grades.csv          Moodle grading worksheet, for submissions from a Moodle download
 
 A rerun reuses a stored result when its submission hash, lab version and settings
 match, unless ``force``; so a run killed at any moment and rerun yields the same
@@ -23,6 +25,7 @@ from .exports import atomic_write, dumps, gradebook_csv, gradescope_results, saf
 from .feedback import student_markdown
 from .forkserver import ForkServer
 from .labs import load_lab
+from .lms import write_lms_files
 from .runner import Settings, grade_submission
 from .submissions import collect
 
@@ -70,7 +73,7 @@ def _progress(total, enabled):
 
 
 def grade(lab, submissions, *, out, jobs=1, timeout=20.0, memory_mb=512, gradescope=False,
-          force=False, labs_dir=None, progress=True, isolate=True, drop=True):
+          force=False, labs_dir=None, progress=True, isolate=True, drop=True, lms=None):
     """Grade submissions of a lab into ``out``.
 
     Parameters
@@ -97,6 +100,8 @@ def grade(lab, submissions, *, out, jobs=1, timeout=20.0, memory_mb=512, gradesc
         Show a progress bar on a terminal.
     isolate, drop : bool
         Namespaces / privilege drop when root (turn off only to test the fallback).
+    lms : grader.lms.LmsOptions, optional
+        Canvas assignment id and LMS points for the Canvas and Moodle import files.
 
     Returns
     -------
@@ -140,6 +145,7 @@ def grade(lab, submissions, *, out, jobs=1, timeout=20.0, memory_mb=512, gradesc
         _run(todo, done, loaded, settings, jobs, progress)
     results = [done[s.student] for s in subs]
     _write_outputs(results, loaded, out, gradescope, settings)
+    write_lms_files(results, loaded.lab, out, lms)
     return GradeReport(results, problems, len(todo), len(subs) - len(todo), out)
 
 
