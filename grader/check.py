@@ -7,7 +7,8 @@ wrong shape. Values are normalised exactly as the grader does, so what passes he
 passes the same public cases when graded.
 
 The cases come from ``<lab>.checks.json`` next to the notebook (written by
-``grader assign``); ``GRADER_CHECKS`` may point elsewhere.
+``grader assign``); ``GRADER_CHECKS`` may point elsewhere. Each call appends its outcome to
+``<lab>.checklog`` beside that file (:mod:`grader.attemptlog` says exactly what).
 """
 
 import base64
@@ -18,6 +19,7 @@ import os
 import sys
 from pathlib import Path
 
+from .attemptlog import log_folder, record_attempts
 from .compare import Array, Curve, Exact, Scalar, Verdict
 from .errors import GraderError
 from .feedback import plain, question_text
@@ -219,4 +221,5 @@ def check(question=None, *, namespace=None, checks=None):
             png = _plot([(i, e, o) for i, e, o in curves if o is not None])
             if png:
                 plots[q["name"]] = png
+    record_attempts(data["lab"], results, ns, folder=log_folder(checks))
     return CheckReport(results, {q["name"]: q["hint"] for q in questions}, plots)

@@ -10,6 +10,7 @@ Output folder layout::
     OUT/results.json               with gradescope=True and exactly one submission
     OUT/canvas_import.csv          Canvas gradebook import, for submissions from a Canvas download
     OUT/moodle_grades.csv          Moodle grading worksheet, for submissions from a Moodle download
+    OUT/attempts.csv, attempts.md  self-check attempts per student and question (from the logs)
 
 A rerun reuses a stored result when its submission hash, lab version and settings
 match, unless ``force``; so a run killed at any moment and rerun yields the same
@@ -21,6 +22,7 @@ import logging
 from concurrent.futures import ThreadPoolExecutor, as_completed
 from pathlib import Path
 
+from .attempts import write_attempts
 from .exports import atomic_write, dumps, gradebook_csv, gradescope_results, safe_name
 from .feedback import student_markdown
 from .forkserver import ForkServer
@@ -146,6 +148,7 @@ def grade(lab, submissions, *, out, jobs=1, timeout=20.0, memory_mb=512, gradesc
     results = [done[s.student] for s in subs]
     _write_outputs(results, loaded, out, gradescope, settings)
     write_lms_files(results, loaded.lab, out, lms)
+    write_attempts(submissions, subs, loaded.lab, out)
     return GradeReport(results, problems, len(todo), len(subs) - len(todo), out)
 
 
