@@ -1,7 +1,9 @@
-"""The ``grader`` command: a thin layer over :func:`grader.assign.assign` and :func:`grader.grade.grade`.
+"""The ``grader`` command: a thin layer over :func:`grader.assign.assign`, :func:`grader.grade.grade`
+and :func:`grader.similarity.similarity`.
 
 Exit codes: 0 done (individual bad submissions are reported, one line each, and graded
-as errors); 2 usage error, unknown lab, malformed lab, or nothing to grade.
+as errors); 2 usage error, unknown lab, malformed lab, nothing to grade, or fewer than two
+readable submissions to compare.
 """
 
 import argparse

@@ -55,7 +55,10 @@ def _code(doc, spot):
     cell, first, last = spot
     source = dict(doc.cells)[cell].split("\n")
     width = len(str(last))
-    lines = [f"{n:>{width}}  {source[n - 1]}" for n in range(first, min(last, len(source)) + 1)]
+    last = min(last, len(source))
+    while last > first and not source[last - 1].strip():
+        last -= 1  # a region ends with the dedent token at the start of the next line
+    lines = [f"{n:>{width}}  {source[n - 1]}" for n in range(first, last + 1)]
     return f'<p class="meta">cell {cell}, lines {first}-{last}</p><pre>{_e(chr(10).join(lines))}</pre>'
 
 
