@@ -63,8 +63,8 @@ class Normalised:
     lines : list of (int, int)
         First and last line (1-based) of each token in the source.
     complete : bool
-        False when the tokenizer stopped early (unbalanced brackets, bad indentation): the
-        tokens read up to that point are kept.
+        False when the tokenizer stopped early (unbalanced brackets, bad indentation, the
+        token limit): the tokens read up to that point are kept.
     """
 
     tokens: list
@@ -72,13 +72,15 @@ class Normalised:
     complete: bool = True
 
 
-def normalise(source):
+def normalise(source, limit=None):
     """Tokenise ``source`` and abstract names and literals.
 
     Parameters
     ----------
     source : str
         Python code; need not be valid.
+    limit : int, optional
+        Stop after this many tokens (a hostile cell cannot fill the memory).
 
     Returns
     -------
@@ -87,6 +89,9 @@ def normalise(source):
     tokens, lines, complete = [], [], True
     try:
         for tok in tokenize.generate_tokens(io.StringIO(source).readline):
+            if limit is not None and len(tokens) >= limit:
+                complete = False
+                break
             kind = tok.type
             if kind in _DROPPED or kind in _FSTRING_REST:
                 continue

@@ -70,14 +70,18 @@ class Settings:
         found (guarantee threshold; 15 + 8 - 1 = 22 tokens, about three lines of Python).
     common : int
         A fingerprint in more than this many submissions is ignored.
+    max_tokens : int
+        Tokens read per submission at most (a lab notebook has a few thousand); the rest of
+        a larger one is left out, and the report says so.
     """
 
     k: int = 15
     window: int = 8
     common: int = 10
+    max_tokens: int = 200_000
 
     def __post_init__(self):
-        for name, low in (("k", 1), ("window", 1), ("common", 2)):
+        for name, low in (("k", 1), ("window", 1), ("common", 2), ("max_tokens", 1)):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, int) or value < low:
                 raise ValueError(f"{name} must be an integer >= {low}; got {value!r}")
@@ -99,6 +103,8 @@ class Document:
         spaced apart by filler tokens).
     hashes, where : numpy.ndarray
         Fingerprints left after removing base code, and their token positions.
+    truncated : bool
+        Only the first ``Settings.max_tokens`` tokens were read.
     """
 
     student: str
@@ -108,6 +114,7 @@ class Document:
     offsets: list
     hashes: np.ndarray
     where: np.ndarray
+    truncated: bool = False
 
     def locate(self, start, stop):
         """Return ``(cell index, first line, last line)`` of tokens ``start .. stop - 1``."""
@@ -241,8 +248,15 @@ def fingerprint_document(student, source, cells, base, settings, skip=frozenset(
     """
     k, w = settings.k, settings.window
     tokens, lines, starts, valid = [], [], [], []
+    budget, truncated = settings.max_tokens, False
     for _, src in cells:
-        norm = normalise(src) if src not in skip else None
+        norm = None
+        if src not in skip and budget <= 0:
+            truncated = True
+        elif src not in skip:
+            norm = normalise(src, limit=budget)
+            budget -= len(norm.tokens)
+            truncated |= budget <= 0 and not norm.complete
         starts.append(len(tokens))
         lines.append(norm.lines if norm else [])
         if norm:
@@ -260,7 +274,7 @@ def fingerprint_document(student, source, cells, base, settings, skip=frozenset(
     keep = winnow(h, w)
     keep = keep[ok[keep]]
     keep = keep[~_in_sorted(h[keep], base)]
-    return Document(student, source, list(cells), lines, starts, h[keep], keep.astype(np.int64))
+    return Document(student, source, list(cells), lines, starts, h[keep], keep.astype(np.int64), truncated)
 
 
 def _pair_counts(documents, common):
@@ -468,6 +482,8 @@ def similarity(lab, submissions, *, settings=None, base_files=(), labs_dir=None,
         done = [_fingerprint_task(t) for t in tasks]
     documents = [d for d in done if isinstance(d, Document)]
     problems += [d for d in done if isinstance(d, str)]
+    problems += [f"{d.source}: more than {settings.max_tokens} tokens; only the first were compared"
+                 for d in documents if d.truncated]
     for line in problems:
         log.warning("%s", line)
     if len(documents) < 2:

@@ -237,6 +237,18 @@ def test_cli_needs_two_readable_submissions(tmp_path, capsys):
     assert "at least two readable submissions; found 1" in capsys.readouterr().err
 
 
+def test_a_huge_notebook_is_read_only_up_to_the_token_limit(tmp_path):
+    folder = tmp_path / "subs"
+    folder.mkdir()
+    a, b = _example_subs()
+    write_notebook(folder / "ann.ipynb", a)
+    write_notebook(folder / "bob.ipynb", b + ["x = (1 +\n" * 5000, "y = 2\n" * 5000])
+    report = similarity(str(LAB_DIR), [str(folder)], settings=Settings(k=5, window=3, max_tokens=500))
+    assert [d.truncated for d in report.documents] == [False, True]
+    assert any("bob.ipynb: more than 500 tokens; only the first were compared" in p for p in report.problems)
+    assert report.pairs and report.pairs[0].score > 0
+
+
 def test_write_report_creates_the_folder(hostile_report, tmp_path):
     paths = write_report(hostile_report, tmp_path / "new" / "dir")
     assert paths["csv"].read_text(encoding="utf-8").startswith("rank,score")
