@@ -24,6 +24,7 @@ Writes ``benchmarks/results/similarity.json`` and ``benchmarks/results/similarit
 import argparse
 import json
 import os
+import resource
 import subprocess
 import sys
 import tempfile
@@ -144,13 +145,19 @@ def _found(ranked, pairs):
     return sum(frozenset(p) in top for p in pairs)
 
 
+def _cpu():
+    """CPU seconds of this process and its finished children (the fingerprinting workers)."""
+    own, kids = resource.getrusage(resource.RUSAGE_SELF), resource.getrusage(resource.RUSAGE_CHILDREN)
+    return own.ru_utime + own.ru_stime + kids.ru_utime + kids.ru_stime
+
+
 def bench_ours(folder, out, jobs):
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), _cpu()
     report = similarity(str(LAB), [str(folder)], jobs=jobs)
     write_report(report, out)
-    wall = time.perf_counter() - t0
+    wall, cpu = time.perf_counter() - t0, _cpu() - c0
     ranked = [(report.documents[p.a].student, report.documents[p.b].student) for p in report.pairs]
-    return {"wall_s": round(wall, 2), "jobs": jobs, "pairs_reported": len(report.pairs),
+    return {"wall_s": round(wall, 2), "cpu_s": round(cpu, 2), "jobs": jobs, "pairs_reported": len(report.pairs),
             "settings": {"k": report.settings.k, "window": report.settings.window,
                          "common": report.settings.common},
             "top_score": round(report.pairs[0].score, 4) if report.pairs else None}, ranked
@@ -173,12 +180,12 @@ import json, sys, time
 from pathlib import Path
 from copydetect import CopyDetector
 test, boiler, report = sys.argv[1:4]
-t0 = time.perf_counter()
+t0, c0 = time.perf_counter(), time.process_time()
 det = CopyDetector(test_dirs=[test], ref_dirs=[test], boilerplate_dirs=[boiler], extensions=["py"],
                    autoopen=False, silent=True, out_file=report, display_t=0.0)
 det.run()
 det.generate_html_report()
-wall = time.perf_counter() - t0
+wall, cpu = time.perf_counter() - t0, time.process_time() - c0
 names = [Path(f).stem for f in det.test_files]
 sim = det.similarity_matrix
 pairs = []
@@ -186,7 +193,7 @@ for i in range(len(names)):
     for j in range(i + 1, len(names)):
         pairs.append((max(sim[i, j, 0], sim[i, j, 1]), names[i], names[j]))
 pairs.sort(key=lambda p: -p[0])
-print(json.dumps({"wall_s": wall, "ranked": [[a, b] for _, a, b in pairs[:200]],
+print(json.dumps({"wall_s": wall, "cpu_s": cpu, "ranked": [[a, b] for _, a, b in pairs[:200]],
                   "top_score": pairs[0][0] if pairs else None}))
 """
 
@@ -228,7 +235,8 @@ def main(argv=None):
     pairs = make_class(work / "subs", args.count, args.planted)
     ours, ranked = bench_ours(work / "subs", work / "ours", args.jobs)
     ours["planted_in_top"] = _found(ranked, pairs)
-    result = {"machine": {"cpus": os.cpu_count(), "python": sys.version.split()[0]},
+    result = {"machine": {"cpus": os.cpu_count(), "python": sys.version.split()[0],
+                          "load_average_1min": round(os.getloadavg()[0], 1)},
               "submissions": args.count, "planted": args.planted, "ours": ours,
               "criterion_s": 60.0}
     n_cd = args.copydetect_count or args.count
@@ -236,6 +244,7 @@ def main(argv=None):
         cd = bench_copydetect(work / "subs", work, n_cd)
         cd_pairs = [p for p in pairs if max(int(p[0][1:]), int(p[1][1:])) < n_cd]
         result["copydetect"] = {"version": cd["version"], "submissions": n_cd, "wall_s": round(cd["wall_s"], 2),
+                                "cpu_s": round(cd["cpu_s"], 2),
                                 "planted_in_top": _found(cd["ranked"], cd_pairs), "planted": len(cd_pairs),
                                 "top_score": round(cd["top_score"], 4)}
     except (RuntimeError, OSError, subprocess.SubprocessError, ValueError) as exc:
@@ -251,18 +260,21 @@ def _markdown(r):
     o, c = r["ours"], r["copydetect"]
     lines = ["# Similarity report", "",
              f"{r['submissions']} synthetic submissions of lab 1 ({r['planted']} planted renamed copies), "
-             f"{r['machine']['cpus']} CPUs, Python {r['machine']['python']}.", "",
-             "| tool | submissions | wall [s] | planted pairs in the top ranks |", "|---|---|---|---|",
+             f"{r['machine']['cpus']} CPUs shared with other work (load average "
+             f"{r['machine']['load_average_1min']} at the start), Python {r['machine']['python']}. CPU time "
+             "is the sum over processes, the fairer figure on a busy machine.", "",
+             "| tool | submissions | wall [s] | CPU [s] | planted pairs in the top ranks |", "|---|---|---|---|---|",
              f"| `grader similarity` (k {o['settings']['k']}, window {o['settings']['window']}, "
-             f"{o['jobs']} processes) | {r['submissions']} | {o['wall_s']} | {o['planted_in_top']} of {r['planted']} |"]
+             f"{o['jobs']} processes) | {r['submissions']} | {o['wall_s']} | {o['cpu_s']} | "
+             f"{o['planted_in_top']} of {r['planted']} |"]
     if "error" in c:
         lines += ["", f"copydetect could not be measured: {c['error']}"]
     else:
         lines.append(f"| copydetect {c['version']} (defaults, handout as boilerplate) | {c['submissions']} | "
-                     f"{c['wall_s']} | {c['planted_in_top']} of {c['planted']} |")
+                     f"{c['wall_s']} | {c['cpu_s']} | {c['planted_in_top']} of {c['planted']} |")
     lines += ["", f"Criterion: {r['submissions']} submissions in under {r['criterion_s']:.0f} s on two cores: "
-              f"{'met' if o['wall_s'] < r['criterion_s'] else 'NOT met'} ({o['wall_s']} s, including loading the lab "
-              "and writing the CSV and HTML).", ""]
+              f"{'met' if o['wall_s'] < r['criterion_s'] else 'NOT met'} ({o['wall_s']} s wall, including loading "
+              "the lab and writing the CSV and HTML).", ""]
     return "\n".join(lines)
 
 
