@@ -9,14 +9,17 @@ lines re-spaced. Both tools get the same code with the handout as base code; cop
 written out as ``.py`` files. copydetect lives in its own ``.venv-copydetect`` (created on
 first use) so the package never depends on it.
 
-Measured in one run: wall time (ours with ``--jobs`` processes, everything from reading the
-notebooks to writing the CSV and HTML; copydetect's ``run()`` and report), and how many of
-the planted pairs each tool ranks among its top P pairs.
+Measured in one run: wall and CPU time (ours with ``--jobs`` processes, everything from
+reading the notebooks to writing the CSV and HTML; copydetect's ``run()`` and report), and how
+many of the planted pairs each tool ranks among its top P pairs; ours on the full class (the
+500-in-a-minute criterion), then both tools on a second, smaller class (copydetect compares
+every pair of files in one process: on 500 it had not finished after 19 minutes on this
+shared machine, where 100 took it 40 s).
 
 Usage::
 
     python benchmarks/bench_similarity.py [--count 500] [--planted 10] [--jobs 2]
-                                          [--copydetect-count 500]
+                                          [--copydetect-count 200]
 
 Writes ``benchmarks/results/similarity.json`` and ``benchmarks/results/similarity.md``.
 """
@@ -223,13 +226,20 @@ def bench_copydetect(folder, work, count):
     return data
 
 
+def _write(result):
+    RESULTS.mkdir(parents=True, exist_ok=True)
+    (RESULTS / "similarity.json").write_text(json.dumps(result, indent=1) + "\n")
+    (RESULTS / "similarity.md").write_text(_markdown(result))
+
+
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--count", type=int, default=500)
     parser.add_argument("--planted", type=int, default=10)
     parser.add_argument("--jobs", type=int, default=2)
-    parser.add_argument("--copydetect-count", type=int, default=None,
-                        help="submissions given to copydetect (default: all)")
+    parser.add_argument("--copydetect-count", type=int, default=200,
+                        help="class size of the head-to-head run (copydetect compares every pair "
+                             "in one process: on 500 notebooks it had not finished after 19 minutes here)")
     args = parser.parse_args(argv)
     work = Path(tempfile.mkdtemp(prefix="bench-similarity-"))
     pairs = make_class(work / "subs", args.count, args.planted)
@@ -238,43 +248,50 @@ def main(argv=None):
     result = {"machine": {"cpus": os.cpu_count(), "python": sys.version.split()[0],
                           "load_average_1min": round(os.getloadavg()[0], 1)},
               "submissions": args.count, "planted": args.planted, "ours": ours,
-              "criterion_s": 60.0}
-    n_cd = args.copydetect_count or args.count
+              "criterion_s": 60.0, "copydetect": {"error": "not run yet"}}
+    _write(result)  # the criterion's run is on record even if the comparison is stopped
+    n = args.copydetect_count
+    small = make_class(work / "small", n, args.planted, seed=20261216)
+    same, ranked = bench_ours(work / "small", work / "ours-small", args.jobs)
+    same["planted_in_top"] = _found(ranked, small)
+    result["head_to_head"] = {"submissions": n, "planted": args.planted, "ours": same}
     try:
-        cd = bench_copydetect(work / "subs", work, n_cd)
-        cd_pairs = [p for p in pairs if max(int(p[0][1:]), int(p[1][1:])) < n_cd]
-        result["copydetect"] = {"version": cd["version"], "submissions": n_cd, "wall_s": round(cd["wall_s"], 2),
-                                "cpu_s": round(cd["cpu_s"], 2),
-                                "planted_in_top": _found(cd["ranked"], cd_pairs), "planted": len(cd_pairs),
-                                "top_score": round(cd["top_score"], 4)}
+        cd = bench_copydetect(work / "small", work, n)
+        result["copydetect"] = {"version": cd["version"], "submissions": n, "wall_s": round(cd["wall_s"], 2),
+                                "cpu_s": round(cd["cpu_s"], 2), "planted_in_top": _found(cd["ranked"], small),
+                                "planted": args.planted, "top_score": round(cd["top_score"], 4)}
     except (RuntimeError, OSError, subprocess.SubprocessError, ValueError) as exc:
         result["copydetect"] = {"error": str(exc)}
-    RESULTS.mkdir(parents=True, exist_ok=True)
-    (RESULTS / "similarity.json").write_text(json.dumps(result, indent=1) + "\n")
-    (RESULTS / "similarity.md").write_text(_markdown(result))
+    _write(result)
     print(json.dumps(result, indent=1))
     return 0
 
 
+def _row(name, n, o, planted):
+    return f"| {name} | {n} | {o['wall_s']} | {o['cpu_s']} | {o['planted_in_top']} of {planted} |"
+
+
 def _markdown(r):
     o, c = r["ours"], r["copydetect"]
+    ours_name = f"`grader similarity` (k {o['settings']['k']}, window {o['settings']['window']}, {o['jobs']} processes)"
     lines = ["# Similarity report", "",
-             f"{r['submissions']} synthetic submissions of lab 1 ({r['planted']} planted renamed copies), "
+             f"Synthetic submissions of lab 1 with {r['planted']} planted renamed copies each class, "
              f"{r['machine']['cpus']} CPUs shared with other work (load average "
              f"{r['machine']['load_average_1min']} at the start), Python {r['machine']['python']}. CPU time "
-             "is the sum over processes, the fairer figure on a busy machine.", "",
+             "is the sum over processes, the fairer figure on a busy machine. Wall and CPU include loading "
+             "the lab and writing the reports.", "",
              "| tool | submissions | wall [s] | CPU [s] | planted pairs in the top ranks |", "|---|---|---|---|---|",
-             f"| `grader similarity` (k {o['settings']['k']}, window {o['settings']['window']}, "
-             f"{o['jobs']} processes) | {r['submissions']} | {o['wall_s']} | {o['cpu_s']} | "
-             f"{o['planted_in_top']} of {r['planted']} |"]
+             _row(ours_name, r["submissions"], o, r["planted"])]
+    h = r.get("head_to_head")
+    if h:
+        lines.append(_row(ours_name, h["submissions"], h["ours"], h["planted"]))
     if "error" in c:
-        lines += ["", f"copydetect could not be measured: {c['error']}"]
+        lines += ["", f"copydetect: {c['error']}"]
     else:
-        lines.append(f"| copydetect {c['version']} (defaults, handout as boilerplate) | {c['submissions']} | "
-                     f"{c['wall_s']} | {c['cpu_s']} | {c['planted_in_top']} of {c['planted']} |")
+        lines.append(_row(f"copydetect {c['version']} (defaults, handout as boilerplate)", c["submissions"], c,
+                          c["planted"]))
     lines += ["", f"Criterion: {r['submissions']} submissions in under {r['criterion_s']:.0f} s on two cores: "
-              f"{'met' if o['wall_s'] < r['criterion_s'] else 'NOT met'} ({o['wall_s']} s wall, including loading "
-              "the lab and writing the CSV and HTML).", ""]
+              f"{'met' if o['wall_s'] < r['criterion_s'] else 'NOT met'} ({o['wall_s']} s wall).", ""]
     return "\n".join(lines)
 
 
