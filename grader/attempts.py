@@ -167,7 +167,18 @@ def summarise(logs, questions):
 
 
 def attempts_csv(rows):
-    """Return the rows of :func:`summarise` as CSV text."""
+    """Return the rows of :func:`summarise` as CSV text.
+
+    Parameters
+    ----------
+    rows : list of dict
+        From :func:`summarise`.
+
+    Returns
+    -------
+    str
+        Columns :data:`ATTEMPT_FIELDS`; the student's identity formula-safe.
+    """
     buf = io.StringIO()
     writer = csv.writer(buf, lineterminator="\n")
     writer.writerow(ATTEMPT_FIELDS)

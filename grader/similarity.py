@@ -117,7 +117,18 @@ class Document:
     truncated: bool = False
 
     def locate(self, start, stop):
-        """Return ``(cell index, first line, last line)`` of tokens ``start .. stop - 1``."""
+        """Return where tokens ``start .. stop - 1`` (one cell's) sit in the notebook.
+
+        Parameters
+        ----------
+        start, stop : int
+            Token positions in the document's numbering.
+
+        Returns
+        -------
+        tuple of int
+            Notebook cell index, first and last line (1-based) in that cell.
+        """
         c = bisect.bisect_right(self.offsets, start) - 1
         spans = self.lines[c]
         first, last = start - self.offsets[c], min(stop - self.offsets[c], len(spans)) - 1
