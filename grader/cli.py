@@ -1,7 +1,9 @@
-"""The ``grader`` command: a thin layer over :func:`grader.assign.assign` and :func:`grader.grade.grade`.
+"""The ``grader`` command: a thin layer over :func:`grader.assign.assign`, :func:`grader.grade.grade`
+and :func:`grader.similarity.similarity`.
 
 Exit codes: 0 done (individual bad submissions are reported, one line each, and graded
-as errors); 2 usage error, unknown lab, malformed lab, or nothing to grade.
+as errors); 2 usage error, unknown lab, malformed lab, nothing to grade, or fewer than two
+readable submissions to compare.
 """
 
 import argparse
@@ -41,7 +43,38 @@ def build_parser():
                    help="MiB per submission beyond the preloaded modules (default 512)")
     g.add_argument("--gradescope", action="store_true", help="also write Gradescope results.json")
     g.add_argument("--force", action="store_true", help="regrade submissions already graded")
+    g.add_argument("--canvas-assignment-id", type=int, default=None, metavar="ID",
+                   help="Canvas id of the assignment, for the header of canvas_import.csv")
+    g.add_argument("--lms-points", type=float, default=None, metavar="P",
+                   help="points of the LMS assignment: totals in the LMS files are rescaled to it")
+    _add_similarity(sub)
     return parser
+
+
+def _add_similarity(sub):
+    s = sub.add_parser("similarity", help="pairwise code similarity, handout code removed")
+    s.add_argument("lab", help="lab name or folder")
+    s.add_argument("submissions", nargs="+", help="notebooks, folders or zip archives")
+    s.add_argument("--out", required=True, help="output folder")
+    s.add_argument("--base", action="append", default=[], metavar="FILE",
+                   help="extra code everyone had (.py or .ipynb); repeatable")
+    s.add_argument("--k", type=int, default=15, help="tokens per k-gram (default 15)")
+    s.add_argument("--window", type=int, default=8, help="winnowing window in k-grams (default 8)")
+    s.add_argument("--common", type=int, default=10,
+                   help="ignore code found in more than this many submissions (default 10)")
+    s.add_argument("--top", type=int, default=25, help="pairs shown in the HTML page (default 25)")
+    s.add_argument("--jobs", type=int, default=1, help="processes reading submissions (default 1)")
+
+
+def _similarity(args):
+    from .similarity import Settings, similarity
+    from .similarity_report import write_report
+    report = similarity(args.lab, args.submissions, base_files=args.base, labs_dir=args.labs,
+                        jobs=args.jobs, settings=Settings(k=args.k, window=args.window, common=args.common))
+    paths = write_report(report, args.out, top=args.top)
+    log.info("%d submissions, %d pairs sharing code; report: %s", len(report.documents),
+             len(report.pairs), paths["html"])
+    return 0
 
 
 def _setup_logging(quiet):
@@ -68,10 +101,14 @@ def main(argv=None):
                            install_from=args.install_from)
             log.info("student notebook: %s", paths["notebook"])
             return 0
+        if args.command == "similarity":
+            return _similarity(args)
         from .grade import grade
+        from .lms import LmsOptions
+        lms = LmsOptions(canvas_assignment=args.canvas_assignment_id, points=args.lms_points)
         report = grade(args.lab, args.submissions, out=args.out, jobs=args.jobs, timeout=args.timeout,
                        memory_mb=args.memory, gradescope=args.gradescope, force=args.force,
-                       labs_dir=args.labs, progress=not args.quiet)
+                       labs_dir=args.labs, progress=not args.quiet, lms=lms)
     except GraderError as exc:
         log.error("%s", exc)
         return 2
