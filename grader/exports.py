@@ -8,8 +8,6 @@ Examples
 'alice'
 >>> safe_name("Jane_Doe_12345-ca0892")
 'Jane_Doe_12345-ca0892-ca819a'
->>> spreadsheet_cell("=1+1")
-"'=1+1"
 >>> print(printable("alice\x1b[2J.ipynb"))
 alice\x1b[2J.ipynb
 """
@@ -24,35 +22,15 @@ import re
 import tempfile
 
 from .feedback import question_text
+from .spreadsheet import safe_cell
 
 __all__ = ["atomic_write", "safe_name", "gradebook_csv", "gradescope_results", "GRADEBOOK_FIELDS",
-           "spreadsheet_cell", "printable", "TerminalFormatter"]
+           "printable", "TerminalFormatter"]
 
 GRADEBOOK_FIELDS = ("student", "total", "max", "status", "message")
 SUFFIX_RE = re.compile(r"-[0-9a-f]{6}$")
-FORMULA_START = ("=", "+", "-", "@", "\t", "\r", "\n", "\uff1d", "\uff0b", "\uff0d", "\uff20")
-"""First characters that make a spreadsheet read a cell as a formula (ASCII and full-width)."""
 CONTROL_RE = re.compile("[\x00-\x1f\x7f-\x9f\u200e\u200f\u202a-\u202e\u2066-\u2069]")
 """Terminal control characters (escape sequences, C1 codes) and bidirectional overrides."""
-
-
-def spreadsheet_cell(text):
-    """Return ``text`` so that a spreadsheet shows it as text, never runs it as a formula.
-
-    A leading ``'`` is what Excel, LibreOffice and Google Sheets take as "this is text"
-    (OWASP's advice for CSV injection); the original is still readable after it.
-
-    Parameters
-    ----------
-    text : str
-        A cell's content (an identity, a message).
-
-    Returns
-    -------
-    str
-        The content, behind a ``'`` when it would start a formula.
-    """
-    return "'" + text if text.startswith(FORMULA_START) else text
 
 
 def printable(text):
@@ -141,10 +119,10 @@ def gradebook_csv(results, lab):
     for r in results:
         scores = {q["name"]: q["score"] for q in r["questions"]}
         # `make demo` and instructors print the gradebook: no escape sequence survives either
-        writer.writerow([spreadsheet_cell(printable(r["student"]))]
+        writer.writerow([safe_cell(printable(r["student"]))]
                         + [_num(scores.get(n, 0.0)) for n in names]
                         + [_num(r["score"]), _num(r["max_score"]), r["status"],
-                           spreadsheet_cell(printable(r["message"]))])
+                           safe_cell(printable(r["message"]))])
     return buf.getvalue()
 
 

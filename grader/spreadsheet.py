@@ -15,7 +15,8 @@ Examples
 
 __all__ = ["safe_cell"]
 
-FORMULA_START = ("=", "+", "-", "@", "\t", "\r", "\n")
+FORMULA_START = ("=", "+", "-", "@", "\t", "\r", "\n", "\uff1d", "\uff0b", "\uff0d", "\uff20")
+"""First characters that make a spreadsheet read a cell as a formula (ASCII and full-width)."""
 
 
 def safe_cell(text):
