@@ -44,7 +44,7 @@ class RigError(ValueError):
 
 
 CHANNELS = {
-    "T_e": ("K", "engine temperature: average of the four cylinder probes (App. E `aver_engine_temp`)"),
+    "T_e": ("K", "engine temperature, the average of the four cylinder probes (App. E `aver_engine_temp`)"),
     "T_LF": ("K", "left-front engine cylinder (Fig. 2.1)"),
     "T_LR": ("K", "left-rear engine cylinder (Fig. 2.1)"),
     "T_RF": ("K", "right-front engine cylinder (Fig. 2.1)"),
@@ -61,7 +61,7 @@ CHANNELS = {
     "P_T": ("Pa", "tank return (Fig. 2.1)"),
     "m_rad": ("kg/s", "coolant through the radiator, turbine flow meter (AW TR-1110)"),
 }
-"""Read channels: name -> (unit, what and where, with the thesis's source)."""
+"""The read channels, each name mapped to (unit, what and where, with the thesis's source)."""
 
 MUX_INPUTS = ("T_LR", "T_RF", "T_C", "T_RR", "T_LF", "T_amb", "T_rin", "T_rout")
 """Thermocouples on the multiplexer's inputs X0-X7, scanned in this order. Table H.2 places
@@ -435,7 +435,8 @@ class TestCell:
 
 def _reading(name):
     return property(lambda self: self.read(name),
-                    doc=f"{CHANNELS[name][1]} [{CHANNELS[name][0]}], as read now (recorded).")
+                    doc=f"The reading of ``{name}`` now, in {CHANNELS[name][0]}, recorded by the "
+                        f"historian ({CHANNELS[name][1]}).")
 
 
 for _name in CHANNELS:

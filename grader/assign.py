@@ -137,7 +137,9 @@ def install_cell(source):
     return code_cell(INSTALL.format(source=source.strip()), tags=["install"])
 
 
-def _student_notebook(loaded, install):
+def student_notebook(loaded, install):
+    """The handout of a loaded lab as a notebook dict: ``install`` cell, set-up, the master's
+    cells with solutions replaced by stubs, a ``check`` cell after each question."""
     lab, master = loaded.lab, loaded.master
     stubs = {q.name: q.stub or f"define {q.function}" for q in lab.questions}
     cells = student_cells(master, stubs=stubs, where=lab.master)
@@ -203,7 +205,7 @@ def assign(lab, *, out, labs_dir=None, install_from=None):
     name = loaded.lab.name
     paths = {"notebook": student / f"{name}.ipynb", "checks": student / f"{name}{CHECKS_SUFFIX}",
              "manifest": autograder / "manifest.json"}
-    atomic_write(paths["notebook"], json.dumps(_student_notebook(loaded, install), indent=1, ensure_ascii=False) + "\n")
+    atomic_write(paths["notebook"], json.dumps(student_notebook(loaded, install), indent=1, ensure_ascii=False) + "\n")
     atomic_write(paths["checks"], dumps(public_checks(loaded)))
     manifest = {"lab": name, "version": loaded.version, "lab_folder": loaded.folder.name,
                 "max_score": loaded.lab.max_points,

@@ -9,10 +9,10 @@ by side, and Jupyter starts a notebook's kernel there), to be handed in with the
 the time (UTC, to the second), the question, how many public cases passed out of how many,
 and the first 12 hex digits of the SHA-256 of the checked function's source text (empty when
 the function was missing, or for a question on a variable). Nothing else: no name, no path,
-no host, no code. The file stops growing at :data:`MAX_LOG_BYTES`, and writing it never
+no host, no code. The file stops growing at ``MAX_LOG_BYTES``, and writing it never
 makes ``check`` fail (a read-only folder just means no log).
 
-Reading trusts nothing: at most :data:`MAX_LOG_BYTES` are read, every line is parsed on its
+Reading trusts nothing: at most ``MAX_LOG_BYTES`` are read, every line is parsed on its
 own and kept only if it has exactly these fields with valid values (a known question, a
 count no larger than the cases, a time that parses); the rest are counted as rejected.
 Nothing in a log is ever used for a score.
@@ -159,7 +159,7 @@ class ParsedLog:
     rejected : int
         Lines that were not valid log lines.
     truncated : bool
-        The file was larger than :data:`MAX_LOG_BYTES`; only its beginning was read.
+        The file was larger than ``MAX_LOG_BYTES``; only its beginning was read.
     """
 
     entries: list = field(default_factory=list)
@@ -194,7 +194,7 @@ def parse_log(data, questions):
     Parameters
     ----------
     data : bytes
-        At most :data:`MAX_LOG_BYTES` are looked at.
+        At most ``MAX_LOG_BYTES`` are looked at.
     questions : set of str
         The lab's question names (lines about other names are rejected).
 

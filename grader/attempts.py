@@ -5,7 +5,7 @@ when read like a notebook's (``doejane_12345_67890_thermostat.checklog`` in a Ca
 a file in a Moodle or per-student folder: :func:`grader.submissions.identity`); a log whose
 name gives no graded identity belongs to the one submission in the same folder, if there is
 exactly one (a notebook and its log handed in side by side). Logs are read in memory, at
-most :data:`grader.attemptlog.MAX_LOG_BYTES` each, symbolic links skipped, and parsed
+most ``grader.attemptlog.MAX_LOG_BYTES`` each, symbolic links skipped, and parsed
 totally; they never change a score. Written for the instructor::
 
     OUT/attempts.csv   student, question, attempts, tries_before_pass, passed_self_check,
@@ -147,7 +147,7 @@ def summarise(logs, questions):
     Returns
     -------
     list of dict
-        Keys :data:`ATTEMPT_FIELDS`; ``tries_before_pass`` is the number of checks before the
+        Keys ``ATTEMPT_FIELDS``; ``tries_before_pass`` is the number of checks before the
         first one that passed every public case (None when none did).
     """
     rows = []
@@ -177,7 +177,7 @@ def attempts_csv(rows):
     Returns
     -------
     str
-        Columns :data:`ATTEMPT_FIELDS`; the student's identity formula-safe.
+        Columns ``ATTEMPT_FIELDS``; the student's identity formula-safe.
     """
     buf = io.StringIO()
     writer = csv.writer(buf, lineterminator="\n")

@@ -1,6 +1,6 @@
 """Fingerprints of Python code: normalised tokens, k-gram hashes, winnowing.
 
-A source is tokenised with :mod:`tokenize` (the student's code is only read, never
+A source is tokenised with ``tokenize`` (the student's code is only read, never
 compiled or run); comments and blank lines are dropped; every identifier becomes ``N``,
 every number ``0`` and every string ``S``, while keywords, operators and the statement
 structure (``;`` for the end of a logical line, ``{`` and ``}`` for indentation) stay. So

@@ -150,7 +150,7 @@ def scan_source(source, forbidden, *, deadline=None):
         Python code (a cell with syntax errors yields no finding).
     forbidden : list of str
     deadline : float, optional
-        :func:`time.monotonic` value after which the scan gives up (raises ``TimeoutError``).
+        ``time.monotonic`` value after which the scan gives up (raises ``TimeoutError``).
 
     Returns
     -------

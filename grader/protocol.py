@@ -63,8 +63,8 @@ MAX_DEPTH = 8
 MAX_STRING = 100_000
 """Longest string accepted [characters]."""
 MAX_VALUE_ELEMENTS = 2_000_000
-"""Most array elements and list items in one decoded value, all its parts together: a list
-of many large arrays is refused before any of them is held."""
+"""The most array elements and list items one decoded value may hold, all its parts
+together, so that a list of many large arrays is refused before any of them is held."""
 MAX_INT_DIGITS = 4000
 MAX_TOKENS = 600_000
 """Most separators and containers (``,`` ``[`` ``{``) in one message: parsing a message

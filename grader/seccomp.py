@@ -15,7 +15,7 @@ process, before any of its code runs,
    ``perf_event_open``, ``bpf`` and ``io_uring_setup`` fail with ``EPERM``.
 
 The filter is a few classic-BPF instructions handed to ``prctl(PR_SET_SECCOMP)`` through
-:mod:`ctypes` (no compiled helper). It needs ``no_new_privs``, which the sandbox sets first.
+``ctypes`` (no compiled helper). It needs ``no_new_privs``, which the sandbox sets first.
 A system call of a foreign ABI (32-bit calls on x86-64, the x32 ABI) is refused too, so
 the numbers below cannot be side-stepped.
 """

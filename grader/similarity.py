@@ -44,7 +44,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .assign import _student_notebook  # the exact handout, however assign builds it
+from .assign import DISTRIBUTION, install_cell, student_notebook
 from .errors import GraderError, SubmissionError
 from .fingerprint import kgram_hashes, normalise, winnow
 from .labs import load_lab
@@ -477,7 +477,8 @@ def similarity(lab, submissions, *, settings=None, base_files=(), labs_dir=None,
     if isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1:
         raise ValueError(f"jobs must be an integer >= 1; got {jobs!r}")
     loaded = load_lab(lab, labs_dir=labs_dir)
-    handout = [src for _, src in code_cells(_student_notebook(loaded))]
+    # the exact handout; its install source is a string literal, abstracted by the tokens
+    handout = [src for _, src in code_cells(student_notebook(loaded, install_cell(DISTRIBUTION)))]
     forbidden = forbidden_sources(sorted({n for names in loaded.forbid.values() for n in names}))
     extra = [src for f in base_files for src in _read_base_file(f)]
     sources = handout + [f.read_text(encoding="utf-8", errors="replace") for f in forbidden] + extra

@@ -34,7 +34,7 @@ def similarity_csv(report):
     Returns
     -------
     str
-        Columns :data:`CSV_FIELDS`; ``score`` in [0, 1] with four decimals.
+        Columns ``CSV_FIELDS``; ``score`` in [0, 1] with four decimals.
     """
     docs, buf = report.documents, io.StringIO()
     writer = csv.writer(buf, lineterminator="\n")
