@@ -66,7 +66,9 @@ def simulate(profile, controller=TABLE_A1_PID, *, params=None, fidelity="reduced
     atol : float or array_like, optional
         Absolute tolerance; default scaled per state (1e-6 K, 1e-9 A, 1e-12 m, 1 Pa, ...).
     method : str
-        ``solve_ivp`` method. The default LSODA (ODEPACK) switches between Adams and BDF as
+        ``"compiled"``: the fixed-step compiled loop of ``ecool.fastloop`` (reduced two-node
+        plant, PID or P-only; ``rtol`` and ``atol`` do not apply, its error against this
+        adaptive path is in ``docs/validation.md``). Otherwise the ``solve_ivp`` method. The default LSODA (ODEPACK) switches between Adams and BDF as
         stiffness comes and goes (the full fidelity is stiff while the fan runs); ``"BDF"``
         and ``"Radau"`` use the plant's Jacobian sparsity. Measured on test 1 at rtol 1e-6:
         LSODA 2-3 times faster than BDF at the same error (``benchmarks/bench_ecool.py``).
@@ -101,6 +103,11 @@ def simulate(profile, controller=TABLE_A1_PID, *, params=None, fidelity="reduced
     if not dt_out > 0:
         raise ValueError(f"dt_out must be > 0 s; got {dt_out!r}")
     law = _ControlLaw(controller, plant, profile.t_ref)
+    if method == "compiled":
+        from .fastloop import plant_states
+        t_s, y_s, stats = plant_states(plant, controller, profile, t_end=t_end, dt_out=dt_out,
+                                       load_torque=load_torque)
+        return SimulationResult.from_states(t_s, y_s, plant, law, profile, load_torque, stats, [])
     y = np.concatenate([plant.initial_state(), law.initial_state(plant.initial_state())])
     if atol is None:
         atol = _default_atol(plant, law)

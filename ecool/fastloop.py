@@ -1,0 +1,515 @@
+"""Compiled closed loop of the reduced fidelity: fixed-step RK4 in one step function.
+
+The adaptive, event-exact path of :func:`ecool.simulate.simulate` is the reference. This
+module integrates the same equations for the reduced, two-node plant of the thesis
+configuration, for sweeps over thousands of controllers and for sliders that re-simulate at
+once. State ``(T_e, T_r, T_w, T_p, E_in, E_out, E_hyd, I_e, e_filt)``, the layout of
+:class:`ecool.plant.Plant` followed by the PID's states:
+
+* engine, eq. (2.1): :math:`C_e \\dot T_e = Q_{in} - c_{pc} \\dot m_c \\phi (T_e - T_r)`;
+* radiator, eq. (2.2) with the air terms on :math:`T_r - T_\\infty` (model reference):
+  :math:`C_r \\dot T_r = c_{pc} \\dot m_c \\phi (T_e - T_r) - \\epsilon c_{pa} \\rho_a A_{rad}
+  (k_{fan} \\omega_{fan} + V) (T_r - T_\\infty)`;
+* thermostat: wax lag (assumption A.1) :math:`\\tau \\dot T_w = T_e - T_w`, play as a
+  dead-zone relaxation :math:`\\tau_p \\dot T_p = dz_h(T_w - T_p)`, opening eq. (2.3) on
+  :math:`T_p`;
+* fan drive, quasi-steady: :math:`\\omega_{fan}(V_f)` and :math:`P_L Q_L (V_f)` from the
+  steady state of eq. (2.10)-(2.17), tabulated once by
+  :func:`ecool.hydraulics.steady_drive_map` and interpolated by the same PCHIP as the
+  reference plant;
+* controller (Appendix C, Table A.1): PID :math:`u = K_P e + K_I I + K_D (e - e_f)/t_f` with
+  a first-order derivative filter and clamping anti-windup (the integrator holds while the
+  output is saturated and the error drives it further), or P-only :math:`u = b + K_P e`;
+  both limited to the 0-10 V of the DAC;
+* energy quadratures: :math:`\\dot E_{in} = Q_{in}`, :math:`\\dot E_{out} = Q_{air}`,
+  :math:`\\dot E_{hyd} = P_L Q_L` (the integrand of eq. 2.19).
+
+``Q_in`` and ``m_c`` come from :func:`ecool.engine.heat_input` and
+:func:`ecool.engine.coolant_flow` evaluated at every profile breakpoint: both maps are affine
+in the engine speed and the profile is linear between breakpoints, so the linear
+interpolation between those values is exact, and any check those functions make on the speed
+applies here too.
+
+Steps are of equal length inside each interval between profile breakpoints and output
+samples, at most ``max_step``: no step straddles a breakpoint, where the inputs jump. The
+clamp, the play and the thermostat's corners are kinks inside a step; RK4 crosses them at
+first order there, which the error against the reference (``ecool validate``) measures.
+
+Without numba (a browser kernel, say) the same functions run as plain Python: the same
+arithmetic, the same results, about a hundred times slower.
+"""
+
+import dataclasses
+import math
+import time
+from functools import lru_cache
+
+import numpy as np
+from scipy.interpolate import PchipInterpolator
+
+from .controllers import PID, POnly
+from .engine import coolant_flow, heat_input
+from .hydraulics import steady_drive_map
+from .parameters import PlantParameters
+
+try:
+    import numba
+except ImportError:          # the fallback: plain Python, identical arithmetic
+    numba = None
+
+__all__ = ["COMPILED", "MAX_STEP", "STATE_NAMES", "OUTPUT_NAMES", "controller_vector",
+           "integrate", "plant_states", "run_metrics", "fan_tables", "set_threads"]
+
+COMPILED = numba is not None
+MAX_STEP = 1.0      # s: RK4 step; error against the reference in docs/validation.md
+STATE_NAMES = ("T_e", "T_r", "T_w", "T_p", "E_in", "E_out", "E_hyd", "I_e", "e_filt")
+OUTPUT_NAMES = STATE_NAMES + ("V_f", "omega_fan", "P_hyd")
+_N_STATE = len(STATE_NAMES)
+_N_OUT = len(OUTPUT_NAMES)
+_N_METRICS = 6
+_EPS_T = 1e-9       # s: two times this close are one instant
+# Fields of PlantParameters that the steady fan map does not read (thermal, thermostat and
+# engine-map values): the map is cached on the others, so a slider that moves the
+# hysteresis or the set point does not rebuild it. A test checks that each leaves it unchanged.
+_NOT_IN_FAN_MAP = ("C_e", "C_r", "c_pc", "c_pa", "eps_fan", "rho_a", "rho_c", "A_rad", "V_rad",
+                   "T_inf", "T_low", "T_high", "psi", "tau_thermostat", "hysteresis",
+                   "tau_play", "q_in_0", "q_in_1", "load_heat_ratio", "k_coolant", "k_fan_air")
+
+
+def _jit(parallel=False):
+    """numba's ``njit`` cached to disk, or the function itself without numba."""
+    def wrap(fn):
+        if numba is None:
+            return fn
+        try:
+            return numba.njit(cache=True, parallel=parallel)(fn)
+        except RuntimeError:    # no writable cache folder (read-only install, no home)
+            return numba.njit(parallel=parallel)(fn)
+    return wrap
+
+
+_prange = numba.prange if numba is not None else range
+
+
+# --- the model: one right-hand side, one RK4 step ------------------------------------------
+# Scalars travel as tuples, which numba passes by value: with arrays, every call of the
+# right-hand side paid for reference counts, and the run took twice as long.
+# Plant tuple c: 0 C_e, 1 C_r, 2 c_pc, 3 air = eps c_pa rho_a A_rad, 4 k_fan_air, 5 T_inf,
+# 6 T_low, 7 T_high, 8 psi, 9 tau_thermostat, 10 hysteresis, 11 tau_play, 12 t_ref.
+# Controller tuple k: 0 kind (1 PID, 0 P-only), 1 kp, 2 ki, 3 kd, 4 t_f, 5 u_min, 6 u_max,
+# 7 anti-windup (1/0), 8 bias. Fan tables: uniform voltage grid x0 + j dx, PCHIP coefficients.
+
+@_jit()
+def _fan(u, x0, dx, c_omega, c_power):
+    """Fan speed [rad/s] and hydraulic power [W] at ``u``: the PCHIP pieces of the steady map,
+    clamped to the grid as ``MonotoneCubic`` is."""
+    n = c_omega.shape[0]
+    if u <= x0:
+        return c_omega[0, 3], c_power[0, 3]
+    j = int((u - x0) / dx)
+    if j >= n:
+        j = n - 1
+        d = dx
+    else:
+        d = u - (x0 + j * dx)
+    omega = ((c_omega[j, 0] * d + c_omega[j, 1]) * d + c_omega[j, 2]) * d + c_omega[j, 3]
+    power = ((c_power[j, 0] * d + c_power[j, 1]) * d + c_power[j, 2]) * d + c_power[j, 3]
+    return omega, power
+
+
+@_jit()
+def _output(y, c, k):
+    """Controller output [V] and the integrator rate (clamped) at state ``y``."""
+    e = y[0] - c[12]
+    if k[0] == 1.0:
+        raw = k[1] * e + k[2] * y[7] + k[3] * (e - y[8]) / k[4]
+    else:
+        raw = k[8] + k[1] * e
+    u = min(max(raw, k[5]), k[6])
+    held = k[7] == 1.0 and ((raw < k[5] and e < 0.0) or (raw > k[6] and e > 0.0))
+    return u, (0.0 if held else e)
+
+
+@_jit()
+def _rhs(y, q_in, m_c, v, c, k, x0, dx, c_omega, c_power):
+    """Closed-loop derivatives, eq. (2.1)-(2.3), A.1, the play, the PID (module docstring)."""
+    t_e, t_r, t_w, t_p = y[0], y[1], y[2], y[3]
+    if t_p <= c[6]:                          # eq. (2.3) on the play output
+        phi = 0.0
+    elif t_p >= c[7]:
+        phi = c[8]
+    else:
+        phi = c[8] * (t_p - c[6]) / (c[7] - c[6])
+    u, rate_i = _output(y, c, k)
+    omega, power = _fan(u, x0, dx, c_omega, c_power)
+    g = c[2] * m_c * phi * (t_e - t_r)
+    q_air = c[3] * (t_r - c[5]) * (c[4] * max(omega, 0.0) + v)
+    gap = t_w - t_p
+    h = c[10]
+    return ((q_in - g) / c[0],                                 # eq. (2.1)
+            (g - q_air) / c[1],                                # eq. (2.2)
+            (t_e - t_w) / c[9],                                # assumption A.1
+            (gap - h if gap > h else gap + h if gap < -h else 0.0) / c[11],   # play
+            q_in, q_air, power,                                # E_in, E_out, E_hyd (2.19)
+            rate_i, (t_e - c[12] - y[8]) / k[4])
+
+
+@_jit()
+def _axpy(y, a, d):
+    """``y + a d`` on the 9-state tuple."""
+    return (y[0] + a * d[0], y[1] + a * d[1], y[2] + a * d[2], y[3] + a * d[3],
+            y[4] + a * d[4], y[5] + a * d[5], y[6] + a * d[6], y[7] + a * d[7],
+            y[8] + a * d[8])
+
+
+@_jit()
+def _rk4(y, t, h, seg, c, k, x0, dx, c_omega, c_power):
+    """One classical Runge-Kutta step of length ``h`` from ``t``; returns the new state.
+
+    ``seg`` = ``(t0, t1, q0, q1, m0, m1, v0, v1)``: the inputs are linear over it."""
+    span = seg[1] - seg[0]
+    f0, f1, f2 = (t - seg[0]) / span, (t + 0.5 * h - seg[0]) / span, (t + h - seg[0]) / span
+    dq, dm, dv = seg[3] - seg[2], seg[5] - seg[4], seg[7] - seg[6]
+    d1 = _rhs(y, seg[2] + dq * f0, seg[4] + dm * f0, seg[6] + dv * f0, c, k, x0, dx,
+              c_omega, c_power)
+    q, m, v = seg[2] + dq * f1, seg[4] + dm * f1, seg[6] + dv * f1
+    d2 = _rhs(_axpy(y, 0.5 * h, d1), q, m, v, c, k, x0, dx, c_omega, c_power)
+    d3 = _rhs(_axpy(y, 0.5 * h, d2), q, m, v, c, k, x0, dx, c_omega, c_power)
+    d4 = _rhs(_axpy(y, h, d3), seg[2] + dq * f2, seg[4] + dm * f2, seg[6] + dv * f2, c, k,
+              x0, dx, c_omega, c_power)
+    y = _axpy(y, h / 6.0, d1)
+    y = _axpy(y, h / 3.0, d2)
+    y = _axpy(y, h / 3.0, d3)
+    return _axpy(y, h / 6.0, d4)
+
+
+@_jit()
+def _run(segs, t_out, max_step, c, k, x0, dx, c_omega, c_power, window, out, metrics):
+    """Integrate one run over the segments, sampling at ``t_out``.
+
+    ``out`` (``len(t_out)`` x 12, or 0 rows) receives the samples of ``OUTPUT_NAMES``;
+    ``metrics`` receives, over the samples inside ``window`` = ``(t0, t1)``: mean and peak of
+    ``|e|``, and the hydraulic energy between the first samples at or after ``t0`` and
+    ``t1`` (the rule of ``SimulationResult.mean_hydraulic_power``) with their times, and
+    the number of RK4 steps.
+    """
+    # Every temperature at T_inf (Plant.initial_state); the PID's filter starts on the error,
+    # so that there is no derivative kick at t = 0.
+    t_inf = c[5]
+    y = (t_inf, t_inf, t_inf, t_inf, 0.0, 0.0, 0.0, 0.0, t_inf - c[12])
+    n_out = t_out.shape[0]
+    store = out.shape[0] > 0
+    j = 0
+    sum_e, peak_e, count = 0.0, 0.0, 0
+    e_hyd0, t_k0, e_hyd1, t_k1 = 0.0, 0.0, 0.0, 0.0
+    have0, have1 = False, False
+    total_steps = 0
+    for s in range(segs.shape[0]):
+        seg = (segs[s, 0], segs[s, 1], segs[s, 2], segs[s, 3], segs[s, 4], segs[s, 5],
+               segs[s, 6], segs[s, 7])
+        t = seg[0]
+        while True:
+            while j < n_out and t_out[j] <= t + _EPS_T:
+                e = abs(y[0] - c[12])
+                if window[0] <= t_out[j] <= window[1]:
+                    sum_e += e
+                    peak_e = max(peak_e, e)
+                    count += 1
+                if not have0 and t_out[j] >= window[0]:
+                    e_hyd0, t_k0, have0 = y[6], t_out[j], True
+                if not have1 and t_out[j] >= window[1]:
+                    e_hyd1, t_k1, have1 = y[6], t_out[j], True
+                if store:
+                    for i in range(_N_STATE):
+                        out[j, i] = y[i]
+                    u, _ = _output(y, c, k)
+                    out[j, 9] = u
+                    out[j, 10], out[j, 11] = _fan(u, x0, dx, c_omega, c_power)
+                j += 1
+            if t >= seg[1] - _EPS_T:
+                break
+            t_next = seg[1]
+            if j < n_out and t_out[j] < t_next:
+                t_next = t_out[j]
+            n_steps = int(math.ceil((t_next - t) / max_step - 1e-12))
+            h = (t_next - t) / n_steps
+            total_steps += n_steps
+            for step in range(n_steps):
+                y = _rk4(y, t + step * h, h, seg, c, k, x0, dx, c_omega, c_power)
+            t = t_next
+    if not have1 and n_out:              # window beyond the last sample: end at the last
+        e_hyd1, t_k1 = y[6], t_out[n_out - 1]
+    metrics[0] = sum_e / count if count else math.nan
+    metrics[1] = peak_e if count else math.nan
+    metrics[2] = e_hyd1 - e_hyd0
+    metrics[3] = t_k0
+    metrics[4] = t_k1
+    metrics[5] = total_steps
+
+
+@_jit(parallel=True)
+def _run_many(segs, t_out, max_step, c, ks, x0, dx, c_omega, c_power, window, metrics):
+    """``_run`` for every controller row of ``ks``, in parallel, metrics only."""
+    empty = np.empty((0, _N_OUT))
+    for r in _prange(ks.shape[0]):
+        k = (ks[r, 0], ks[r, 1], ks[r, 2], ks[r, 3], ks[r, 4], ks[r, 5], ks[r, 6], ks[r, 7],
+             ks[r, 8])
+        _run(segs, t_out, max_step, c, k, x0, dx, c_omega, c_power, window, empty, metrics[r])
+
+
+# --- set-up in Python ------------------------------------------------------------------------
+
+def _fan_key(p):
+    return dataclasses.replace(p, **{f: getattr(PlantParameters, f) for f in _NOT_IN_FAN_MAP})
+
+
+@lru_cache(maxsize=8)
+def _tables_for(p):
+    table = steady_drive_map(p)
+    v = table["v_f"]
+    steps = np.diff(v)
+    if not np.allclose(steps, steps[0], rtol=1e-9, atol=0.0):
+        raise ValueError("the steady fan map must be tabulated on a uniform voltage grid")
+    # The same PCHIP as the reference plant (ecool.plant builds MonotoneCubic on this table).
+    coef = [np.ascontiguousarray(PchipInterpolator(v, y).c.T)
+            for y in (table["omega_fan"], table["load_pressure"] * table["flow"])]
+    for c in coef:
+        c.setflags(write=False)
+    return float(v[0]), float(steps[0]), coef[0], coef[1]
+
+
+def fan_tables(params=None):
+    """The steady fan map as PCHIP coefficients on its uniform voltage grid.
+
+    Tabulated once per set of drive parameters from :func:`ecool.hydraulics.steady_drive_map`
+    (the reference plant's table), then cached.
+
+    Parameters
+    ----------
+    params : PlantParameters, optional
+        Default: the thesis values.
+
+    Returns
+    -------
+    x0, dx : float
+        First voltage and grid step [V].
+    omega_coef, power_coef : numpy.ndarray
+        ``(n, 4)`` cubic coefficients (highest power first) of ``omega_fan`` [rad/s] and of
+        ``P_L Q_L`` [W] on each interval.
+    """
+    p = params or PlantParameters()
+    return _tables_for(_fan_key(p))
+
+
+def _plant_tuple(p, t_ref):
+    return (p.C_e, p.C_r, p.c_pc, p.eps_fan * p.c_pa * p.rho_a * p.A_rad, p.k_fan_air,
+            p.T_inf, p.T_low, p.T_high, p.psi, p.tau_thermostat, p.hysteresis, p.tau_play,
+            float(t_ref))
+
+
+def controller_vector(controller):
+    """The controller as the kernel's parameter vector.
+
+    Parameters
+    ----------
+    controller : PID or POnly
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(kind, kp, ki, kd, t_f, u_min, u_max, anti_windup, bias)``.
+
+    Raises
+    ------
+    ValueError
+        For any other controller (state feedback runs on the adaptive path only).
+    """
+    if isinstance(controller, PID):
+        return np.array([1.0, controller.kp, controller.ki, controller.kd, controller.t_f,
+                         controller.u_min, controller.u_max, float(controller.anti_windup), 0.0])
+    if isinstance(controller, POnly):
+        return np.array([0.0, controller.kp, 0.0, 0.0, 1.0, controller.u_min, controller.u_max,
+                         0.0, controller.bias])
+    raise ValueError(f"the compiled loop runs PID and POnly controllers; got "
+                     f"{type(controller).__name__} (use the adaptive path)")
+
+
+def _segments(profile, t_end, p, load_torque):
+    rows = [(t0, t1, heat_input(w0, p, load_torque), heat_input(w1, p, load_torque),
+             coolant_flow(w0, p), coolant_flow(w1, p), v0, v1)
+            for t0, t1, w0, w1, v0, v1 in profile.segments(t_end)]
+    return np.array(rows, dtype=float).reshape(-1, 8)
+
+
+def _check_step(max_step):
+    if isinstance(max_step, bool) or not isinstance(max_step, (int, float)) \
+            or not 0 < max_step <= 10.0:
+        raise ValueError(f"max_step must be a number of seconds in (0, 10]; got {max_step!r}")
+    return float(max_step)
+
+
+def _setup(profile, params, t_end, dt_out, load_torque, max_step):
+    p = params or PlantParameters()
+    t_start = float(profile.t[0])
+    t_end = float(profile.t_end if t_end is None else t_end)
+    if not t_end > t_start:
+        raise ValueError(f"t_end must be after the profile start {t_start!r} s; got {t_end!r}")
+    if isinstance(dt_out, bool) or not isinstance(dt_out, (int, float)) or not dt_out > 0:
+        raise ValueError(f"dt_out must be > 0 s; got {dt_out!r}")
+    t_out = np.arange(t_start, t_end + 0.5 * dt_out, dt_out)
+    t_out = t_out[t_out <= t_end + _EPS_T]
+    segs = _segments(profile, t_end, p, load_torque)
+    return p, t_out, segs, _plant_tuple(p, profile.t_ref), fan_tables(p), _check_step(max_step)
+
+
+def integrate(profile, controller, *, params=None, t_end=None, dt_out=1.0, load_torque=0.0,
+              max_step=MAX_STEP):
+    """Simulate one run of the reduced two-node loop with the compiled step function.
+
+    Parameters
+    ----------
+    profile : Profile
+        Engine speed and ram-air history with set point.
+    controller : PID or POnly
+    params : PlantParameters, optional
+    t_end : float, optional
+        End time [s]; default ``profile.t_end``.
+    dt_out : float
+        Output sample period [s], > 0.
+    load_torque : float
+        Engine brake load [N m] for ``Q_in``.
+    max_step : float
+        Longest RK4 step [s], in (0, 10].
+
+    Returns
+    -------
+    t : numpy.ndarray
+        Sample times [s] (the grid of ``simulate``).
+    y : numpy.ndarray
+        ``(len(t), 12)`` samples of ``OUTPUT_NAMES``: the states, then the valve voltage
+        [V], fan speed [rad/s] and hydraulic power [W].
+
+    Raises
+    ------
+    ValueError
+        For a controller other than PID or POnly, or a bad ``t_end``, ``dt_out`` or
+        ``max_step``.
+
+    Examples
+    --------
+    >>> from ecool import engine_test, TABLE_A1_PID
+    >>> t, y = integrate(engine_test(1), TABLE_A1_PID)
+    >>> len(t), bool(y[-1, 0] > 355.0)
+    (2889, True)
+    """
+    t, y, _ = _integrate(profile, controller, params=params, t_end=t_end, dt_out=dt_out,
+                         load_torque=load_torque, max_step=max_step)
+    return t, y
+
+
+def _integrate(profile, controller, *, params=None, t_end=None, dt_out=1.0, load_torque=0.0,
+               max_step=MAX_STEP):
+    k = tuple(float(x) for x in controller_vector(controller))
+    p, t_out, segs, c, (x0, dx, c_omega, c_power), h = _setup(profile, params, t_end, dt_out,
+                                                             load_torque, max_step)
+    out = np.empty((len(t_out), _N_OUT))
+    metrics = np.empty(_N_METRICS)
+    _run(segs, t_out, h, c, k, x0, dx, c_omega, c_power, np.array([t_out[0], t_out[-1]]), out,
+         metrics)
+    return t_out, out, int(metrics[5])
+
+
+def plant_states(plant, controller, profile, *, t_end=None, dt_out=1.0, load_torque=0.0):
+    """Samples in the state layout of ``plant`` and ``controller``, for ``simulate``.
+
+    Parameters
+    ----------
+    plant : Plant
+        Must be the reduced, two-node plant without transport cells (thesis configuration).
+    controller : PID or POnly
+    profile : Profile
+    t_end, dt_out, load_torque
+        As for :func:`integrate`.
+
+    Returns
+    -------
+    t : numpy.ndarray
+        Sample times [s].
+    y : numpy.ndarray
+        Samples of ``plant.names`` followed by ``controller.state_names``.
+    stats : dict
+        ``steps`` and ``nfev`` (four right-hand sides per RK4 step), ``wall_s``.
+
+    Raises
+    ------
+    ValueError
+        For any other plant, or a state of the layout this loop does not integrate.
+    """
+    from .plant import Plant
+
+    options = {"fidelity": "reduced", "thermal": "two_node", "delay_cells": 0}
+    for name, wanted in options.items():
+        if getattr(plant, name) != wanted:
+            raise ValueError(f"method='compiled' runs the reduced two-node plant without "
+                             f"transport cells; got {name}={getattr(plant, name)!r}")
+    if type(plant) is not Plant:
+        raise ValueError("method='compiled' runs the thesis configuration only; got "
+                         f"{type(plant).__name__}")
+    started = time.perf_counter()
+    t, y, steps = _integrate(profile, controller, params=plant.params, t_end=t_end,
+                             dt_out=dt_out, load_torque=load_torque)
+    wall = time.perf_counter() - started
+    index = {name: k for k, name in enumerate(OUTPUT_NAMES)}
+    layout = tuple(plant.names) + tuple(controller.state_names)
+    missing = [name for name in layout if name not in index]
+    if missing:
+        raise ValueError(f"method='compiled' does not integrate the state(s) {missing}")
+    return t, y[:, [index[name] for name in layout]], {"steps": steps, "nfev": 4 * steps,
+                                                          "njev": 0, "pieces": 0,
+                                                          "mode_switches": 0, "wall_s": wall}
+
+
+def run_metrics(profile, controllers, window, *, params=None, t_end=None, dt_out=1.0,
+                load_torque=0.0, max_step=MAX_STEP):
+    """Window metrics of many controllers on one profile, in parallel (no trajectories).
+
+    Parameters
+    ----------
+    profile : Profile
+    controllers : numpy.ndarray
+        ``(N, 9)`` rows of :func:`controller_vector`.
+    window : tuple of float
+        ``(t0, t1)`` [s], inside the simulated time.
+    params, t_end, dt_out, load_torque, max_step
+        As for :func:`integrate`.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(N, 6)``: mean ``|e|`` [K], peak ``|e|`` [K], hydraulic energy [J] between the
+        window's first samples at or after ``t0`` and ``t1``, those two times [s], and the
+        number of RK4 steps.
+    """
+    p, t_out, segs, c, (x0, dx, c_omega, c_power), h = _setup(profile, params, t_end, dt_out,
+                                                             load_torque, max_step)
+    ks = np.ascontiguousarray(controllers, dtype=float)
+    metrics = np.empty((len(ks), _N_METRICS))
+    _run_many(segs, t_out, h, c, ks, x0, dx, c_omega, c_power,
+              np.asarray(window, dtype=float), metrics)
+    return metrics
+
+
+def set_threads(n):
+    """Use ``n`` threads for :func:`run_metrics` (numba); returns the number in use.
+
+    Raises
+    ------
+    ValueError
+        If ``n`` is not an integer from 1 to the number numba was started with.
+    """
+    limit = numba.config.NUMBA_NUM_THREADS if numba is not None else 1
+    if isinstance(n, bool) or not isinstance(n, int) or not 1 <= n <= limit:
+        raise ValueError(f"workers must be an integer from 1 to {limit}; got {n!r}")
+    if numba is not None:
+        numba.set_num_threads(n)
+    return n

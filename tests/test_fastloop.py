@@ -1,0 +1,153 @@
+"""The compiled closed loop against the adaptive reference, hand calculations and itself.
+
+Tolerance against the reference: 10 mK on T_e for every Table A.2 test, with the reference
+at rtol 1e-9 (its own error there is below 0.1 mK). The RK4 step of 1 s crosses the clamp,
+the play's corners and the thermostat's corners at first order; the largest error measured
+is 4.5 mK (test 5, where the play leaves its dead zone while the fan is off). The adaptive
+path at its default rtol 1e-6 differs from its own rtol-1e-9 run by up to 22 mK, so the
+compiled loop is the more accurate of the two defaults.
+"""
+
+import dataclasses
+import json
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from ecool import fastloop
+from ecool.controllers import PID, POnly, TABLE_A1_P_ONLY, TABLE_A1_PID, controller_for_test
+from ecool.engine import heat_input
+from ecool.hydraulics import steady_drive_map
+from ecool.parameters import PlantParameters
+from ecool.plant import Plant
+from ecool.profiles import Profile, TABLE_A2, engine_test
+from ecool.simulate import simulate
+from ecool.units import rpm_to_rad_s
+
+P = PlantParameters()
+TOLERANCE_K = 0.010
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+
+
+@pytest.mark.parametrize("test", sorted(TABLE_A2))
+def test_compiled_matches_the_adaptive_reference_on_every_table_a2_test(test):
+    prof, ctrl = engine_test(test), controller_for_test(test)
+    ref = simulate(prof, ctrl, rtol=1e-9)
+    run = simulate(prof, ctrl, method="compiled")
+    np.testing.assert_array_equal(run.t, ref.t)
+    assert np.max(np.abs(run["T_e_K"] - ref["T_e_K"])) < TOLERANCE_K
+    assert np.max(np.abs(run["T_r_K"] - ref["T_r_K"])) < TOLERANCE_K
+    # the fan: 10 mK on T_e through the PID's 0.7 V/K and the map's slope, some 200 rpm/V
+    assert np.max(np.abs(run["omega_fan_rpm"] - ref["omega_fan_rpm"])) < 2.0
+
+
+def test_error_shrinks_with_the_step_and_steps_align_with_odd_breakpoints():
+    # Steps at times that are not on the output grid: the loop must split its steps there.
+    prof = Profile(np.array([0.0, 1500.37, 1500.37, 2210.81, 2210.81]),
+                   rpm_to_rad_s(np.array([900.0, 900.0, 2200.0, 2200.0, 1000.0])),
+                   np.array([0.0, 0.0, 5.0, 5.0, 0.0]), 361.15, 2600.0, "odd steps")
+    ref = simulate(prof, TABLE_A1_PID, rtol=1e-9)
+    errs = []
+    for step in (1.0, 0.25):
+        t, y = fastloop.integrate(prof, TABLE_A1_PID, max_step=step)
+        errs.append(np.max(np.abs(y[:, 0] - ref["T_e_K"])))
+    assert errs[0] < TOLERANCE_K and errs[1] < errs[0] / 4
+
+
+def test_warm_up_is_the_hand_calculation():
+    # Valve shut (T_p below T_low): dT_e/dt = Q_in / C_e and T_r stays at T_inf, eq. (2.1)-(2.2)
+    # with phi = 0. RK4 is exact on a linear ramp.
+    t, y = fastloop.integrate(engine_test(1), TABLE_A1_PID, t_end=400.0)
+    q_in = heat_input(rpm_to_rad_s(883), P)
+    np.testing.assert_allclose(y[:, 0], P.T_inf + q_in * t / P.C_e, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(y[:, 1], P.T_inf, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(y[:, 4], q_in * t, rtol=1e-12)      # E_in
+
+
+def test_fan_map_is_the_reference_plants():
+    plant = Plant()
+    x0, dx, c_omega, c_power = fastloop.fan_tables()
+    y = plant.initial_state()
+    for u in np.r_[np.linspace(-1.0, 11.0, 97), 0.0, 10.0, 3.7125]:
+        omega, power = plant.fan_state(y, u)
+        assert fastloop._fan(u, x0, dx, c_omega, c_power) == pytest.approx((omega, power),
+                                                                            rel=1e-12, abs=1e-9)
+
+
+@pytest.mark.parametrize("name", fastloop._NOT_IN_FAN_MAP)
+def test_fields_left_out_of_the_fan_map_key_do_not_change_the_map(name):
+    base = steady_drive_map(P)
+    value = getattr(P, name)
+    changed = steady_drive_map(P.replace(**{name: value * 1.01 if value else 1.0}))
+    for key in base:
+        np.testing.assert_array_equal(changed[key], base[key])
+
+
+def test_numpy_fallback_gives_the_compiled_results(tmp_path):
+    # Numba made unimportable in a fresh interpreter: the same functions run as Python.
+    script = (
+        "import sys; sys.modules['numba'] = None\n"
+        "import numpy as np\n"
+        "from ecool import fastloop, engine_test, TABLE_A1_PID, TABLE_A1_P_ONLY\n"
+        "assert not fastloop.COMPILED\n"
+        "y1 = fastloop.integrate(engine_test(1), TABLE_A1_PID)[1]\n"
+        "m = fastloop.run_metrics(engine_test(1), "
+        "fastloop.controller_vector(TABLE_A1_P_ONLY)[None, :], (2003.0, 2545.0))\n"
+        f"np.savez({str(tmp_path / 'fallback.npz')!r}, y1=y1, m=m)\n")
+    subprocess.run([sys.executable, "-c", script], check=True, cwd=ROOT, timeout=300)
+    got = np.load(tmp_path / "fallback.npz")
+    assert fastloop.COMPILED
+    np.testing.assert_allclose(got["y1"], fastloop.integrate(engine_test(1), TABLE_A1_PID)[1],
+                               rtol=1e-12, atol=1e-9)
+    ks = fastloop.controller_vector(TABLE_A1_P_ONLY)[None, :]
+    np.testing.assert_allclose(got["m"], fastloop.run_metrics(engine_test(1), ks,
+                                                              (2003.0, 2545.0)), rtol=1e-12)
+
+
+def test_unclamped_pid_and_manual_reset_follow_the_reference():
+    prof = engine_test(1)
+    for ctrl in (PID(0.7, 0.008, 0.28, anti_windup=False), POnly(0.5, bias=6.0)):
+        ref = simulate(prof, ctrl, rtol=1e-9)
+        run = simulate(prof, ctrl, method="compiled")
+        assert np.max(np.abs(run["T_e_K"] - ref["T_e_K"])) < TOLERANCE_K
+
+
+def test_simulate_compiled_refuses_what_it_does_not_integrate():
+    prof = engine_test(1)
+    with pytest.raises(ValueError, match="got fidelity='full'"):
+        simulate(prof, method="compiled", fidelity="full")
+    with pytest.raises(ValueError, match="got delay_cells=4"):
+        simulate(prof, method="compiled", delay_cells=4)
+    with pytest.raises(ValueError, match="got thermal='five_node'"):
+        simulate(prof, method="compiled", thermal="five_node")
+    with pytest.raises(ValueError, match="PID and POnly"):
+        fastloop.controller_vector("pid")
+
+
+@pytest.mark.parametrize("kwargs, match", [
+    ({"max_step": 0.0}, "max_step"), ({"max_step": float("nan")}, "max_step"),
+    ({"max_step": "1"}, "max_step"), ({"max_step": 20.0}, "max_step"),
+    ({"dt_out": -1.0}, "dt_out"), ({"t_end": -5.0}, "t_end")])
+def test_integrate_refuses_nonsense(kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        fastloop.integrate(engine_test(1), TABLE_A1_PID, **kwargs)
+
+
+def test_fan_map_is_cached_across_thermal_parameters():
+    a = fastloop.fan_tables(P.replace(hysteresis=0.5, T_inf=290.0))
+    assert a is fastloop.fan_tables(P)
+    assert fastloop.fan_tables(P.replace(R_coil=5.0)) is not a
+
+
+def test_metrics_follow_the_result_methods():
+    prof = engine_test(1)
+    run = simulate(prof, TABLE_A1_PID, method="compiled")
+    m = fastloop.run_metrics(prof, fastloop.controller_vector(TABLE_A1_PID)[None, :],
+                             (2203.0, 2545.0))[0]
+    mean_e, peak_e = run.steady_state_error(2203.0, 2545.0)
+    assert m[0] == pytest.approx(mean_e, rel=1e-12) and m[1] == pytest.approx(peak_e, rel=1e-12)
+    assert m[2] / (m[4] - m[3]) == pytest.approx(run.mean_hydraulic_power(2203.0, 2545.0),
+                                                 rel=1e-12)
