@@ -6,7 +6,8 @@ Modules, one concept each: ``parameters`` (every value with unit and source), ``
 (values the thesis does not give), ``plant`` (the ODE right-hand side), ``controllers`` (PID,
 P-only), ``linearize`` (state-space model and LQR), ``five_node`` (Appendix G network),
 ``future`` (hydraulic coolant pump and electric valve), ``profiles`` (Table A.2), ``simulate``,
-``results``, ``validation`` and ``plotting``.
+``results``, ``validation`` and ``plotting``; ``fastloop`` (the compiled closed loop), ``batch``
+(``sweep``: many controllers in one call) and ``widgets`` (sliders in Jupyter).
 
 Examples
 --------
@@ -24,4 +25,12 @@ from .simulate import simulate
 
 __all__ = ["PID", "POnly", "TABLE_A1_PID", "TABLE_A1_P_ONLY", "ParameterError",
            "PlantParameters", "Plant", "Profile", "ProfileError", "engine_test",
-           "read_profile_csv", "simulate"]
+           "read_profile_csv", "simulate", "sweep"]
+
+
+def __getattr__(name):
+    # ``ecool.sweep`` imports numba on first use only: ``import ecool`` stays light.
+    if name == "sweep":
+        from .batch import sweep
+        return sweep
+    raise AttributeError(f"module 'ecool' has no attribute {name!r}")

@@ -1,11 +1,13 @@
-"""Command line: ``ecool simulate``, ``ecool validate``, ``ecool demo``.
+"""Command line: ``ecool simulate``, ``ecool sweep``, ``ecool validate``, ``ecool demo``.
 
 A thin layer over the library: each subcommand parses arguments and calls one function.
 Bad input prints one line on stderr and exits with status 2.
 """
 
 import argparse
+import itertools
 import logging
+import math
 import os
 import sys
 
@@ -55,6 +57,55 @@ def simulate_command(*, test=None, profile=None, controller="pid", fidelity="red
     if plot:
         plot_run(run).savefig(plot, dpi=110)
     return run
+
+
+def gain_values(text, flag):
+    """Gains of one CLI flag: ``a,b,c`` or ``start:stop:count`` (evenly spaced, ends included).
+
+    Raises
+    ------
+    ValueError
+        Naming the flag, for anything else.
+    """
+    try:
+        if ":" in text:
+            start, stop, count = text.split(":")
+            n = int(count)
+            if n < 1 or n > 10_000:
+                raise ValueError
+            values = [float(start) + (float(stop) - float(start)) * k / max(n - 1, 1)
+                      for k in range(n)]
+        else:
+            values = [float(x) for x in text.split(",")]
+    except ValueError:
+        raise ValueError(f"{flag} must be 'a,b,c' or 'start:stop:count' (count 1-10000); "
+                         f"got {text!r}") from None
+    if not all(math.isfinite(v) and v >= 0 for v in values):
+        raise ValueError(f"{flag} gains must be finite and >= 0; got {text!r}")
+    return values
+
+
+def sweep_command(*, test=None, profile=None, kp, ki, kd, window=None, workers=None, out,
+                  force=False):
+    """Every combination of the gain lists through the compiled loop; one CSV of metrics.
+
+    Returns
+    -------
+    dict
+        The metrics of :func:`ecool.batch.sweep`.
+    """
+    from .batch import sweep, write_csv
+
+    prof = engine_test(test) if test is not None else read_profile_csv(profile)
+    if os.path.exists(out) and not force:
+        raise FileExistsError(f"{out}: exists; refusing to overwrite (pass --force)")
+    gains = list(itertools.product(gain_values(kp, "--kp"), gain_values(ki, "--ki"),
+                                   gain_values(kd, "--kd")))
+    if len(gains) > 1_000_000:
+        raise ValueError(f"--kp, --ki, --kd make {len(gains)} runs; at most 1000000")
+    metrics = sweep(prof, gains, window=window, workers=workers)
+    write_csv(metrics, out, overwrite=force)
+    return metrics
 
 
 def validate_command(*, out="docs/validation.md"):
@@ -117,6 +168,20 @@ def build_parser():
     sim.add_argument("--out", required=True, help="RUN.csv to write")
     sim.add_argument("--plot", help="figure (PNG) to write")
     sim.add_argument("--force", action="store_true", help="overwrite existing outputs")
+    swp = sub.add_parser("sweep", help="many PID gain sets through the compiled loop, "
+                                        "one CSV of metrics")
+    src = swp.add_mutually_exclusive_group(required=True)
+    src.add_argument("--test", type=int, help="engine test of Table A.2 (1-10)")
+    src.add_argument("--profile", help="CSV with t_s, omega_e_rpm[, v_vehicle_mps]")
+    a1 = TABLE_A1_PID
+    for flag, value in (("--kp", a1.kp), ("--ki", a1.ki), ("--kd", a1.kd)):
+        swp.add_argument(flag, default=str(value),
+                         help=f"gains 'a,b,c' or 'start:stop:count' (default Table A.1, {value})")
+    swp.add_argument("--window", type=float, nargs=2, metavar=("T0", "T1"),
+                     help="metric window [s] (default the whole run)")
+    swp.add_argument("--workers", type=int, help="threads (default every core)")
+    swp.add_argument("--out", required=True, help="metrics CSV to write")
+    swp.add_argument("--force", action="store_true", help="overwrite an existing output")
     val = sub.add_parser("validate", help="thesis targets beside the model; writes the report")
     val.add_argument("--out", default="docs/validation.md")
     demo = sub.add_parser("demo", help="test 1 under PID and P-only, validation, figures")
@@ -136,6 +201,10 @@ def main(argv=None):
                              fidelity=args.fidelity, delay_cells=args.delay_cells,
                              thermal=args.thermal, configuration=args.configuration,
                              out=args.out, plot=args.plot, force=args.force)
+        elif args.command == "sweep":
+            sweep_command(test=args.test, profile=args.profile, kp=args.kp, ki=args.ki,
+                          kd=args.kd, window=args.window, workers=args.workers, out=args.out,
+                          force=args.force)
         elif args.command == "validate":
             validate_command(out=args.out)
         else:

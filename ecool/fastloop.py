@@ -58,7 +58,7 @@ except ImportError:          # the fallback: plain Python, identical arithmetic
     numba = None
 
 __all__ = ["COMPILED", "MAX_STEP", "STATE_NAMES", "OUTPUT_NAMES", "controller_vector",
-           "integrate", "plant_states", "run_metrics", "fan_tables", "set_threads"]
+           "integrate", "plant_states", "run_metrics", "sample_times", "fan_tables", "set_threads", "threads"]
 
 COMPILED = numba is not None
 MAX_STEP = 1.0      # s: RK4 step; error against the reference in docs/validation.md
@@ -348,8 +348,27 @@ def _check_step(max_step):
     return float(max_step)
 
 
-def _setup(profile, params, t_end, dt_out, load_torque, max_step):
-    p = params or PlantParameters()
+def sample_times(profile, t_end=None, dt_out=1.0):
+    """Output sample times of a run, as ``simulate`` samples it.
+
+    Parameters
+    ----------
+    profile : Profile
+    t_end : float, optional
+        End time [s]; default ``profile.t_end``.
+    dt_out : float
+        Sample period [s], > 0.
+
+    Returns
+    -------
+    numpy.ndarray
+        From the profile's start to ``t_end`` [s].
+
+    Raises
+    ------
+    ValueError
+        If ``t_end`` is not after the start or ``dt_out`` is not positive.
+    """
     t_start = float(profile.t[0])
     t_end = float(profile.t_end if t_end is None else t_end)
     if not t_end > t_start:
@@ -357,7 +376,13 @@ def _setup(profile, params, t_end, dt_out, load_torque, max_step):
     if isinstance(dt_out, bool) or not isinstance(dt_out, (int, float)) or not dt_out > 0:
         raise ValueError(f"dt_out must be > 0 s; got {dt_out!r}")
     t_out = np.arange(t_start, t_end + 0.5 * dt_out, dt_out)
-    t_out = t_out[t_out <= t_end + _EPS_T]
+    return t_out[t_out <= t_end + _EPS_T]
+
+
+def _setup(profile, params, t_end, dt_out, load_torque, max_step):
+    p = params or PlantParameters()
+    t_out = sample_times(profile, t_end, dt_out)
+    t_end = float(profile.t_end if t_end is None else t_end)
     segs = _segments(profile, t_end, p, load_torque)
     return p, t_out, segs, _plant_tuple(p, profile.t_ref), fan_tables(p), _check_step(max_step)
 
@@ -513,3 +538,8 @@ def set_threads(n):
     if numba is not None:
         numba.set_num_threads(n)
     return n
+
+
+def threads():
+    """Threads :func:`run_metrics` uses now (1 without numba)."""
+    return numba.get_num_threads() if numba is not None else 1
