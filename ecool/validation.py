@@ -11,7 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .controllers import POnly, TABLE_A1_P_ONLY, TABLE_A1_PID
+from .controllers import POnly, TABLE_A1_P_ONLY, TABLE_A1_PID, controller_for_test
 from .derivations import HEAT_INPUT_POINTS, TABLE_2_3
 from .engine import heat_input
 from .parameters import PlantParameters
@@ -20,7 +20,7 @@ from .simulate import simulate
 from .units import rpm_to_rad_s
 
 __all__ = ["Target", "TABLE_2_1", "validation_targets", "format_table", "write_report",
-           "DELAY_CELLS"]
+           "DELAY_CELLS", "compiled_errors", "COMPILED_TOLERANCE_K"]
 
 # Table 2.1: test -> (event time [s], engine speed [rpm], |e_Te| [K]).
 TABLE_2_1 = {1: (2323, 1935, 0.25), 2: (2717, 2308, 0.32), 3: (2694, 2143, 0.44),
@@ -29,6 +29,7 @@ TABLE_2_1 = {1: (2323, 1935, 0.25), 2: (2717, 2308, 0.32), 3: (2694, 2143, 0.44)
              10: (2128, 2000, 1.45)}
 DELAY_CELLS = 40          # transport cells of the delay model (converged: see tests)
 _WINDOW = 50.0            # s, half-width of the window around a Table 2.1 event time
+COMPILED_TOLERANCE_K = 0.010   # compiled loop against the adaptive reference, max |dT_e|
 
 
 @dataclass(frozen=True)
@@ -141,12 +142,42 @@ def validation_targets(params=None):
                       "-", f"max \\|dT_e\\| = {diff:.3f} K", "0.05 K", diff <= 0.05))
     runs["test1_pid_five_node"] = simulate(engine_test(1), TABLE_A1_PID, params=p,
                                            thermal="five_node")
+    rows = runs["compiled_errors"] = compiled_errors(p)
+    worst = max(rows, key=lambda r: r[2])
+    out.append(Target("compiled loop against the adaptive path, tests 1-10",
+                      "design: simulator core", "-",
+                      f"max \\|dT_e\\| = {1e3 * worst[2]:.1f} mK (test {worst[0]})",
+                      f"{1e3 * COMPILED_TOLERANCE_K:.0f} mK (the adaptive path at rtol 1e-6 "
+                      "is off its rtol-1e-9 run by up to 22 mK)",
+                      worst[2] <= COMPILED_TOLERANCE_K))
     for key in ("test1_pid", "test1_pid_full", "test1_pid_delay", "test1_pid_five_node"):
         bal = runs[key].energy_balance()
         out.append(Target(f"energy closes ({key})", "first law", "0",
                           f"{bal['relative']:.1e} of heat in", "1e-6 of heat in",
                           bal["relative"] <= 1e-6))
     return out, runs
+
+
+def compiled_errors(params=None):
+    """The compiled loop (``simulate(method="compiled")``) against the adaptive path.
+
+    Every Table A.2 test under its Table A.1 controller; the reference is the adaptive path
+    at rtol 1e-9.
+
+    Returns
+    -------
+    list of tuple
+        ``(test, controller, max |dT_e| [K], max |d omega_fan| [rpm])``.
+    """
+    rows = []
+    for test in range(1, 11):
+        prof, ctrl = engine_test(test), controller_for_test(test)
+        ref = simulate(prof, ctrl, params=params, rtol=1e-9)
+        run = simulate(prof, ctrl, params=params, method="compiled")
+        rows.append((test, "PID" if test <= 5 else "P-only",
+                     float(np.max(np.abs(run["T_e_K"] - ref["T_e_K"]))),
+                     float(np.max(np.abs(run["omega_fan_rpm"] - ref["omega_fan_rpm"])))))
+    return rows
 
 
 def p_only_with_reset(params=None, reset_rpm=1935):
@@ -236,6 +267,15 @@ def write_report(path, figures_dir=None, params=None):
         format_table(targets),
         "",
         _P_ONLY_NOTE,
+        "**Compiled loop.** `simulate(..., method=\"compiled\")` (`ecool.fastloop`: RK4, "
+        "steps of at most 1 s aligned with the profile's breakpoints) against the adaptive "
+        "path at rtol 1e-9, reduced fidelity:",
+        "",
+        "| test | controller | max \\|dT_e\\| [mK] | max \\|d omega_fan\\| [rpm] |",
+        "|---|---|---|---|",
+        *[f"| {t} | {c} | {1e3 * de:.2f} | {dw:.2f} |"
+          for t, c, de, dw in runs["compiled_errors"]],
+        "",
         "## Figures",
         "",
         f"![test 1]({rel}/test1_pid.png)",
