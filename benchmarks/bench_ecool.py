@@ -13,22 +13,40 @@ written the usual way (an ``if`` inside the right-hand side) over the whole hori
 Accuracy is the maximum |T_e - T_e,ref| against a tight reference (ours at rtol 1e-9). Times
 are the best of ``REPEATS`` runs on this machine; ratios are taken within the same run.
 Results: ``benchmarks/results/ecool.json`` and ``.md``.
+
+The compiled loop (``ecool.fastloop``, reduced fidelity) has its own section,
+:func:`compiled_section` (``python benchmarks/bench_ecool.py compiled`` runs it alone), with
+CPU times (``time.process_time``: the machine is shared) against two baselines a user would
+write at matched accuracy (<= 3 mK): a lean SciPy LSODA script of the same equations
+(restarted at each profile breakpoint, the clamp as an ``if``) and python-control's
+``input_output_response`` (the input grid refined to 1 ms around each step, so its linear
+interpolation of the input stays within that accuracy). The loosest ``rtol`` of each baseline
+that reaches 3 mK is the one timed. JIT compile time is measured in fresh interpreters, with
+an empty and with a warm on-disk cache. Results: ``benchmarks/results/ecool_compiled.json``
+and ``.md``.
 """
 
 import json
 import os
+import subprocess
 import sys
+import tempfile
 import time
 
 import numpy as np
 from scipy.integrate import solve_ivp
 
 import control
+from ecool import fastloop
+from ecool.batch import sweep
 from ecool.controllers import PID, TABLE_A1_PID
 from ecool.engine import coolant_flow, heat_input
+from ecool.hydraulics import steady_drive_map
+from ecool.interpolation import MonotoneCubic
 from ecool.plant import Plant
 from ecool.profiles import engine_test
 from ecool.simulate import simulate
+from ecool.widgets import Explorer
 
 T_END = 3000.0
 REPEATS = 3
@@ -154,6 +172,214 @@ def write_markdown(rows, out_dir):
     print("\n".join(lines))
 
 
+MATCHED_K = 3e-3          # accuracy every timed method of the compiled section must reach
+SWEEP_GRID = 10           # 10 x 10 x 10 PID gain triples
+
+
+def best_cpu(fn, repeats=REPEATS):
+    """Best CPU time [s] of ``repeats`` calls (process time: all threads of this process)."""
+    best, out = float("inf"), None
+    for _ in range(repeats):
+        t0 = time.process_time()
+        out = fn()
+        best = min(best, time.process_time() - t0)
+    return best, out
+
+
+def lean_lsoda(prof, rtol, t_end=T_END, pid=TABLE_A1_PID):
+    """The reduced two-node loop as a user would write it in plain SciPy: scalar right-hand
+    side, fan map tabulated once, LSODA restarted at each profile breakpoint."""
+    p = Plant().params
+    table = steady_drive_map(p)
+    omega_map = MonotoneCubic(table["v_f"], table["omega_fan"])
+    air = p.eps_fan * p.c_pa * p.rho_a * p.A_rad
+    t_ref = prof.t_ref
+
+    def opening(t_p):
+        return min(max((t_p - p.T_low) / (p.T_high - p.T_low), 0.0), 1.0) * p.psi
+
+    def run():
+        y = [p.T_inf] * 4 + [0.0, p.T_inf - t_ref]
+        t_all, te_all = [], []
+        for t0, t1, w0, w1, v0, v1 in prof.segments(t_end):
+            slope = (w1 - w0) / (t1 - t0)
+
+            def f(t, y):
+                t_e, t_r, t_w, t_p, i_e, z = y
+                w = w0 + slope * (t - t0)
+                e = t_e - t_ref
+                raw = pid.kp * e + pid.ki * i_e + pid.kd * (e - z) / pid.t_f
+                u = min(max(raw, 0.0), 10.0)
+                held = (raw < 0.0 and e < 0.0) or (raw > 10.0 and e > 0.0)
+                g = p.c_pc * coolant_flow(w, p) * opening(t_p) * (t_e - t_r)
+                q_air = air * (t_r - p.T_inf) * p.k_fan_air * max(omega_map(u), 0.0)
+                gap = t_w - t_p
+                dz = gap - p.hysteresis if gap > p.hysteresis else \
+                    gap + p.hysteresis if gap < -p.hysteresis else 0.0
+                return [(heat_input(w, p) - g) / p.C_e, (g - q_air) / p.C_r,
+                        (t_e - t_w) / p.tau_thermostat, dz / p.tau_play,
+                        0.0 if held else e, (e - z) / pid.t_f]
+
+            t_eval = np.unique(np.r_[np.arange(np.ceil(t0), t1), t1])
+            sol = solve_ivp(f, (t0, t1), y, method="LSODA", rtol=rtol, atol=1e-6,
+                            t_eval=t_eval)
+            first = 1 if t_all and sol.t[0] == t_all[-1] else 0
+            t_all.extend(sol.t[first:])
+            te_all.extend(sol.y[0][first:])
+            y = sol.y[:, -1]
+        return np.array(t_all), np.array(te_all)
+    return run
+
+
+def control_refined(prof, rtol, t_end=T_END):
+    """python-control on the same equations, the input grid refined around each step."""
+    plant = Plant(fidelity="reduced")
+    f, y0 = naive_closed_loop(plant, prof)
+    sys_ = control.nlsys(lambda t, x, u, params: f(t, x, u[0], u[1]), None, inputs=2,
+                         states=len(y0), outputs=len(y0), name="cooling")
+    steps = [t for t in prof.t[1:] if t < t_end]
+    t = np.unique(np.r_[np.arange(0.0, t_end + 0.5, 1.0), [s - 1e-3 for s in steps]])
+    w, v = prof.at(t)
+
+    def run():
+        resp = control.input_output_response(sys_, t, np.vstack([w, v]), y0,
+                                             solve_ivp_kwargs={"rtol": rtol, "atol": 1e-6})
+        on_grid = np.isclose(resp.time, np.round(resp.time))
+        return resp.time[on_grid], resp.states[0][on_grid]
+    return run
+
+
+def _matched(name, make, ref, rtols):
+    """Time the loosest rtol whose error is within MATCHED_K (errors of all tried listed)."""
+    tried = []
+    for rtol in rtols:
+        t, te = make(rtol)()
+        err = float(np.max(np.abs(te - np.interp(t, ref.t, ref["T_e_K"]))))
+        tried.append((rtol, err))
+        if err <= MATCHED_K:
+            cpu, _ = best_cpu(make(rtol))
+            return {"method": name, "rtol": rtol, "cpu_s": cpu, "max_err_K": err,
+                    "tried": tried}
+    return {"method": name, "rtol": None, "cpu_s": None, "max_err_K": tried[-1][1],
+            "tried": tried}
+
+
+def jit_times():
+    """Fresh interpreters: first ``integrate`` with an empty cache, then with a warm one."""
+    code = ("import time; t0 = time.perf_counter(); from ecool import fastloop, engine_test, "
+            "TABLE_A1_PID; t1 = time.perf_counter(); fastloop.integrate(engine_test(1), "
+            "TABLE_A1_PID); print(t1 - t0, time.perf_counter() - t1)")
+    out = {}
+    with tempfile.TemporaryDirectory() as cache:
+        env = dict(os.environ, NUMBA_CACHE_DIR=cache)
+        for label in ("cold_cache", "warm_cache"):
+            res = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True,
+                                 text=True, check=True)
+            imp, first = (float(x) for x in res.stdout.split())
+            out[label] = {"import_s": imp, "first_call_s": first}
+    return out
+
+
+def compiled_section(out_dir=os.path.join(HERE, "results")):
+    """The compiled loop against the lean LSODA script and python-control (CPU time)."""
+    os.makedirs(out_dir, exist_ok=True)
+    prof = engine_test(1)
+    ref = simulate(prof, t_end=T_END, rtol=1e-9)
+    result = {"machine_cores": os.cpu_count(), "python": sys.version.split()[0],
+              "load_average": os.getloadavg(), "numba": fastloop.COMPILED,
+              "jit": jit_times()}
+    fastloop.integrate(prof, TABLE_A1_PID, t_end=T_END)            # warm-up
+    cpu, (t, y) = best_cpu(lambda: fastloop.integrate(prof, TABLE_A1_PID, t_end=T_END), 50)
+    rows = [{"method": "ecool.fastloop.integrate (numba RK4, 1 s steps)", "rtol": None,
+             "cpu_s": cpu, "max_err_K": float(np.max(np.abs(y[:, 0] - ref["T_e_K"])))}]
+    cpu_s, run = best_cpu(lambda: simulate(prof, t_end=T_END, method="compiled"), 5)
+    rows.append({"method": "ecool.simulate(method='compiled') (plant set-up and result "
+                           "signals included)", "rtol": None, "cpu_s": cpu_s,
+                 "max_err_K": float(np.max(np.abs(run["T_e_K"] - ref["T_e_K"])))})
+    cpu_a, run_a = best_cpu(lambda: simulate(prof, t_end=T_END))
+    rows.append({"method": "ecool.simulate (adaptive reference, rtol 1e-6)", "rtol": 1e-6,
+                 "cpu_s": cpu_a, "max_err_K": float(np.max(np.abs(run_a["T_e_K"]
+                                                                  - ref["T_e_K"])))})
+    rows.append(_matched("lean SciPy LSODA script", lambda r: lean_lsoda(prof, r), ref,
+                         (1e-5, 1e-6, 1e-7, 1e-8)))
+    rows.append(_matched("python-control input_output_response (RK45)",
+                         lambda r: control_refined(prof, r), ref, (1e-6, 1e-7, 1e-8)))
+    for r in rows:
+        r["compiled_faster_by"] = r["cpu_s"] / rows[0]["cpu_s"] if r["cpu_s"] else None
+    result["rows"] = rows
+    grid = np.linspace(0.2, 2.0, SWEEP_GRID), np.linspace(0.002, 0.03, SWEEP_GRID), \
+        np.linspace(0.0, 1.0, SWEEP_GRID)
+    gains = np.stack(np.meshgrid(*grid, indexing="ij"), -1).reshape(-1, 3)
+    sweep(prof, gains[:4], window=(2003.0, 2545.0))                 # warm-up (parallel kernel)
+    sweeps = []
+    for workers in (1, 2):
+        best_wall, best_c = float("inf"), float("inf")
+        for _ in range(REPEATS):
+            w0, c0 = time.perf_counter(), time.process_time()
+            sweep(prof, gains, window=(2003.0, 2545.0), workers=workers)
+            best_wall = min(best_wall, time.perf_counter() - w0)
+            best_c = min(best_c, time.process_time() - c0)
+        sweeps.append({"runs": len(gains), "workers": workers, "wall_s": best_wall,
+                       "cpu_s": best_c})
+    result["sweep"] = sweeps
+    explorer = Explorer()
+    changes = [{"kp": kp} for kp in np.linspace(0.6, 0.8, 10)] + [{"ki": 0.009}, {"kd": 0.3},
+                                                                 {"hysteresis": 1.2}]
+    spent = []
+    for change in changes:
+        w0, c0 = time.perf_counter(), time.process_time()
+        explorer.update(**change)
+        explorer.png()
+        spent.append((time.perf_counter() - w0, time.process_time() - c0))
+    result["widget"] = {"changes": len(changes),
+                        "median_wall_s": float(np.median([w for w, _ in spent])),
+                        "median_cpu_s": float(np.median([c for _, c in spent]))}
+    result["load_average_after"] = os.getloadavg()
+    with open(os.path.join(out_dir, "ecool_compiled.json"), "w") as fh:
+        json.dump(result, fh, indent=2)
+    write_compiled_markdown(result, out_dir)
+    return result
+
+
+def write_compiled_markdown(result, out_dir):
+    """``ecool_compiled.md``, also printed."""
+    jit = result["jit"]
+    lines = ["# Compiled closed loop (engine test 1, reduced fidelity, PID of Table A.1, "
+             f"{T_END:.0f} s)", "",
+             f"CPU time (process time, best of repeats) on a shared {result['machine_cores']}-"
+             f"core machine, load average {result['load_average'][0]:.1f} at the start; "
+             "errors against the adaptive path at rtol 1e-9.", "",
+             "| method | rtol | CPU [ms] | real-time factor | max err T_e [mK] | "
+             "compiled faster by |", "|---|---|---|---|---|---|"]
+    for r in result["rows"]:
+        cpu = f"{1e3 * r['cpu_s']:.2f}" if r["cpu_s"] else "no rtol reached 3 mK"
+        rtf = f"{T_END / r['cpu_s']:,.0f}" if r["cpu_s"] else "-"
+        by = f"{r['compiled_faster_by']:.0f}x" if r["compiled_faster_by"] else "-"
+        lines.append(f"| {r['method']} | {r['rtol'] or '-'} | {cpu} | {rtf} | "
+                     f"{1e3 * r['max_err_K']:.2f} | {by} |")
+    tried = [f"{r['method']}: " + ", ".join(f"rtol {a:g} -> {1e3 * e:.2f} mK" for a, e in
+                                           r["tried"]) for r in result["rows"] if "tried" in r]
+    lines += ["", "Baselines' rtol tried (the loosest within 3 mK is timed): "
+              + "; ".join(tried) + ".", "",
+              "JIT compile (fresh interpreter, first `integrate` of test 1): "
+              f"{jit['cold_cache']['first_call_s']:.2f} s with an empty cache, "
+              f"{jit['warm_cache']['first_call_s']:.2f} s with the on-disk cache "
+              f"(import of ecool.fastloop {jit['warm_cache']['import_s']:.2f} s).", "",
+              "| sweep: PID gain triples on test 1 | workers | wall [s] | CPU [s] |",
+              "|---|---|---|---|"]
+    for s in result["sweep"]:
+        lines.append(f"| {s['runs']} | {s['workers']} | {s['wall_s']:.3f} | {s['cpu_s']:.3f} |")
+    wid = result["widget"]
+    lines += ["", f"Slider change (ecool.widgets.Explorer: re-simulate test 1, redraw, encode the "
+              f"PNG the widget shows), median of {wid['changes']} changes: "
+              f"{1e3 * wid['median_cpu_s']:.1f} ms CPU, {1e3 * wid['median_wall_s']:.1f} ms wall."]
+    lines += ["", f"Load average at the end: {result['load_average_after'][0]:.1f}; wall "
+              "times on a loaded machine exceed CPU / workers."]
+    with open(os.path.join(out_dir, "ecool_compiled.md"), "w") as fh:
+        fh.write("\n".join(lines) + "\n")
+    print("\n".join(lines))
+
+
 def main(out_dir=os.path.join(HERE, "results")):
     os.makedirs(out_dir, exist_ok=True)
     prof = engine_test(1)
@@ -201,4 +427,8 @@ def main(out_dir=os.path.join(HERE, "results")):
 
 
 if __name__ == "__main__":
-    main()
+    if sys.argv[1:] == ["compiled"]:
+        compiled_section()
+    else:
+        main()
+        compiled_section()

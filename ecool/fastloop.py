@@ -94,10 +94,14 @@ _prange = numba.prange if numba is not None else range
 # --- the model: one right-hand side, one RK4 step ------------------------------------------
 # Scalars travel as tuples, which numba passes by value: with arrays, every call of the
 # right-hand side paid for reference counts, and the run took twice as long.
-# Plant tuple c: 0 C_e, 1 C_r, 2 c_pc, 3 air = eps c_pa rho_a A_rad, 4 k_fan_air, 5 T_inf,
-# 6 T_low, 7 T_high, 8 psi, 9 tau_thermostat, 10 hysteresis, 11 tau_play, 12 t_ref.
-# Controller tuple k: 0 kind (1 PID, 0 P-only), 1 kp, 2 ki, 3 kd, 4 t_f, 5 u_min, 6 u_max,
-# 7 anti-windup (1/0), 8 bias. Fan tables: uniform voltage grid x0 + j dx, PCHIP coefficients.
+# Divisions are taken once, as reciprocals, out of the inner loop.
+# Plant tuple c: 0 1/C_e, 1 1/C_r, 2 c_pc, 3 air = eps c_pa rho_a A_rad, 4 k_fan_air, 5 T_inf,
+# 6 T_low, 7 T_high, 8 psi, 9 1/tau_thermostat, 10 hysteresis, 11 1/tau_play, 12 t_ref,
+# 13 psi/(T_high - T_low).
+# Controller tuple k (in the kernel): 0 kind (1 PID, 0 P-only), 1 kp, 2 ki, 3 kd/t_f, 4 1/t_f,
+# 5 u_min, 6 u_max, 7 anti-windup (1/0), 8 bias (controller_vector has kd and t_f).
+# Segment rows: (t0, t1, Q_in(t0), dQ_in/dt, m_c(t0), dm_c/dt, V(t0), dV/dt).
+# Fan tables: uniform voltage grid x0 + j dx, PCHIP coefficients.
 
 @_jit()
 def _fan(u, x0, dx, c_omega, c_power):
@@ -122,7 +126,7 @@ def _output(y, c, k):
     """Controller output [V] and the integrator rate (clamped) at state ``y``."""
     e = y[0] - c[12]
     if k[0] == 1.0:
-        raw = k[1] * e + k[2] * y[7] + k[3] * (e - y[8]) / k[4]
+        raw = k[1] * e + k[2] * y[7] + k[3] * (e - y[8])
     else:
         raw = k[8] + k[1] * e
     u = min(max(raw, k[5]), k[6])
@@ -139,19 +143,19 @@ def _rhs(y, q_in, m_c, v, c, k, x0, dx, c_omega, c_power):
     elif t_p >= c[7]:
         phi = c[8]
     else:
-        phi = c[8] * (t_p - c[6]) / (c[7] - c[6])
+        phi = c[13] * (t_p - c[6])
     u, rate_i = _output(y, c, k)
     omega, power = _fan(u, x0, dx, c_omega, c_power)
     g = c[2] * m_c * phi * (t_e - t_r)
     q_air = c[3] * (t_r - c[5]) * (c[4] * max(omega, 0.0) + v)
     gap = t_w - t_p
     h = c[10]
-    return ((q_in - g) / c[0],                                 # eq. (2.1)
-            (g - q_air) / c[1],                                # eq. (2.2)
-            (t_e - t_w) / c[9],                                # assumption A.1
-            (gap - h if gap > h else gap + h if gap < -h else 0.0) / c[11],   # play
+    return ((q_in - g) * c[0],                                 # eq. (2.1)
+            (g - q_air) * c[1],                                # eq. (2.2)
+            (t_e - t_w) * c[9],                                # assumption A.1
+            (gap - h if gap > h else gap + h if gap < -h else 0.0) * c[11],   # play
             q_in, q_air, power,                                # E_in, E_out, E_hyd (2.19)
-            rate_i, (t_e - c[12] - y[8]) / k[4])
+            rate_i, (t_e - c[12] - y[8]) * k[4])
 
 
 @_jit()
@@ -166,17 +170,15 @@ def _axpy(y, a, d):
 def _rk4(y, t, h, seg, c, k, x0, dx, c_omega, c_power):
     """One classical Runge-Kutta step of length ``h`` from ``t``; returns the new state.
 
-    ``seg`` = ``(t0, t1, q0, q1, m0, m1, v0, v1)``: the inputs are linear over it."""
-    span = seg[1] - seg[0]
-    f0, f1, f2 = (t - seg[0]) / span, (t + 0.5 * h - seg[0]) / span, (t + h - seg[0]) / span
-    dq, dm, dv = seg[3] - seg[2], seg[5] - seg[4], seg[7] - seg[6]
-    d1 = _rhs(y, seg[2] + dq * f0, seg[4] + dm * f0, seg[6] + dv * f0, c, k, x0, dx,
-              c_omega, c_power)
-    q, m, v = seg[2] + dq * f1, seg[4] + dm * f1, seg[6] + dv * f1
+    ``seg``: a segment row (the inputs are linear over it)."""
+    f0, f1, f2 = t - seg[0], t + 0.5 * h - seg[0], t + h - seg[0]
+    d1 = _rhs(y, seg[2] + seg[3] * f0, seg[4] + seg[5] * f0, seg[6] + seg[7] * f0, c, k, x0,
+              dx, c_omega, c_power)
+    q, m, v = seg[2] + seg[3] * f1, seg[4] + seg[5] * f1, seg[6] + seg[7] * f1
     d2 = _rhs(_axpy(y, 0.5 * h, d1), q, m, v, c, k, x0, dx, c_omega, c_power)
     d3 = _rhs(_axpy(y, 0.5 * h, d2), q, m, v, c, k, x0, dx, c_omega, c_power)
-    d4 = _rhs(_axpy(y, h, d3), seg[2] + dq * f2, seg[4] + dm * f2, seg[6] + dv * f2, c, k,
-              x0, dx, c_omega, c_power)
+    d4 = _rhs(_axpy(y, h, d3), seg[2] + seg[3] * f2, seg[4] + seg[5] * f2,
+              seg[6] + seg[7] * f2, c, k, x0, dx, c_omega, c_power)
     y = _axpy(y, h / 6.0, d1)
     y = _axpy(y, h / 3.0, d2)
     y = _axpy(y, h / 3.0, d3)
@@ -184,7 +186,7 @@ def _rk4(y, t, h, seg, c, k, x0, dx, c_omega, c_power):
 
 
 @_jit()
-def _run(segs, t_out, max_step, c, k, x0, dx, c_omega, c_power, window, out, metrics):
+def _run(segs, t_out, max_step, c, kv, x0, dx, c_omega, c_power, window, out, metrics):
     """Integrate one run over the segments, sampling at ``t_out``.
 
     ``out`` (``len(t_out)`` x 12, or 0 rows) receives the samples of ``OUTPUT_NAMES``;
@@ -193,6 +195,7 @@ def _run(segs, t_out, max_step, c, k, x0, dx, c_omega, c_power, window, out, met
     ``t1`` (the rule of ``SimulationResult.mean_hydraulic_power``) with their times, and
     the number of RK4 steps.
     """
+    k = (kv[0], kv[1], kv[2], kv[3] / kv[4], 1.0 / kv[4], kv[5], kv[6], kv[7], kv[8])
     # Every temperature at T_inf (Plant.initial_state); the PID's filter starts on the error,
     # so that there is no derivative kick at t = 0.
     t_inf = c[5]
@@ -302,9 +305,9 @@ def fan_tables(params=None):
 
 
 def _plant_tuple(p, t_ref):
-    return (p.C_e, p.C_r, p.c_pc, p.eps_fan * p.c_pa * p.rho_a * p.A_rad, p.k_fan_air,
-            p.T_inf, p.T_low, p.T_high, p.psi, p.tau_thermostat, p.hysteresis, p.tau_play,
-            float(t_ref))
+    return (1.0 / p.C_e, 1.0 / p.C_r, p.c_pc, p.eps_fan * p.c_pa * p.rho_a * p.A_rad,
+            p.k_fan_air, p.T_inf, p.T_low, p.T_high, p.psi, 1.0 / p.tau_thermostat,
+            p.hysteresis, 1.0 / p.tau_play, float(t_ref), p.psi / (p.T_high - p.T_low))
 
 
 def controller_vector(controller):
@@ -335,9 +338,12 @@ def controller_vector(controller):
 
 
 def _segments(profile, t_end, p, load_torque):
-    rows = [(t0, t1, heat_input(w0, p, load_torque), heat_input(w1, p, load_torque),
-             coolant_flow(w0, p), coolant_flow(w1, p), v0, v1)
-            for t0, t1, w0, w1, v0, v1 in profile.segments(t_end)]
+    rows = []
+    for t0, t1, w0, w1, v0, v1 in profile.segments(t_end):
+        q0, m0 = heat_input(w0, p, load_torque), coolant_flow(w0, p)
+        span = t1 - t0
+        rows.append((t0, t1, q0, (heat_input(w1, p, load_torque) - q0) / span, m0,
+                     (coolant_flow(w1, p) - m0) / span, v0, (v1 - v0) / span))
     return np.array(rows, dtype=float).reshape(-1, 8)
 
 
