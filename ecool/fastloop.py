@@ -32,8 +32,10 @@ applies here too.
 
 Steps are of equal length inside each interval between profile breakpoints and output
 samples, at most ``max_step``: no step straddles a breakpoint, where the inputs jump. The
-clamp, the play and the thermostat's corners are kinks inside a step; RK4 crosses them at
-first order there, which the error against the reference (``ecool validate``) measures.
+clamp, the play's dead zone and the thermostat's corners are kinks, which RK4 crosses at
+first order; a step that ends on another side of any kink than it started is redone in 8
+substeps, which shrinks that error some sixty-fold at the cost of a few hundred extra steps
+per run. The error against the reference is in ``docs/validation.md`` (``ecool validate``).
 
 Without numba (a browser kernel, say) the same functions run as plain Python: the same
 arithmetic, the same results, about a hundred times slower.
@@ -68,6 +70,7 @@ _N_STATE = len(STATE_NAMES)
 _N_OUT = len(OUTPUT_NAMES)
 _N_METRICS = 6
 _EPS_T = 1e-9       # s: two times this close are one instant
+_SUBSTEPS = 8       # RK4 substeps of a step that crosses a kink
 # Fields of PlantParameters that the steady fan map does not read (thermal, thermostat and
 # engine-map values): the map is cached on the others, so a slider that moves the
 # hysteresis or the set point does not rebuild it. A test checks that each leaves it unchanged.
@@ -186,6 +189,22 @@ def _rk4(y, t, h, seg, c, k, x0, dx, c_omega, c_power):
 
 
 @_jit()
+def _regime(y, c, k):
+    """Which side of every kink the state is on: thermostat corners (eq. 2.3), the play's
+    dead zone, the output limits and, when saturated, the sign of the error (the clamp)."""
+    t_p, gap, e = y[3], y[2] - y[3], y[0] - c[12]
+    phi_side = 0 if t_p <= c[6] else (2 if t_p >= c[7] else 1)
+    play_side = 0 if gap < -c[10] else (2 if gap > c[10] else 1)
+    if k[0] == 1.0:
+        raw = k[1] * e + k[2] * y[7] + k[3] * (e - y[8])
+    else:
+        raw = k[8] + k[1] * e
+    u_side = 0 if raw < k[5] else (2 if raw > k[6] else 1)
+    clamp_side = 0 if u_side == 1 or k[7] != 1.0 else (1 if e > 0.0 else 2)
+    return phi_side + 3 * play_side + 9 * u_side + 27 * clamp_side
+
+
+@_jit()
 def _run(segs, t_out, max_step, c, kv, x0, dx, c_omega, c_power, window, out, metrics):
     """Integrate one run over the segments, sampling at ``t_out``.
 
@@ -237,8 +256,22 @@ def _run(segs, t_out, max_step, c, kv, x0, dx, c_omega, c_power, window, out, me
             n_steps = int(math.ceil((t_next - t) / max_step - 1e-12))
             h = (t_next - t) / n_steps
             total_steps += n_steps
+            side = _regime(y, c, k)
             for step in range(n_steps):
-                y = _rk4(y, t + step * h, h, seg, c, k, x0, dx, c_omega, c_power)
+                t_step = t + step * h
+                y_new = _rk4(y, t_step, h, seg, c, k, x0, dx, c_omega, c_power)
+                side_new = _regime(y_new, c, k)
+                if side_new != side:
+                    # a kink inside the step: redo it in substeps, so that the first-order
+                    # error of crossing it shrinks by the square of their number
+                    y_new = y
+                    sub = h / _SUBSTEPS
+                    for i in range(_SUBSTEPS):
+                        y_new = _rk4(y_new, t_step + i * sub, sub, seg, c, k, x0, dx, c_omega,
+                                     c_power)
+                    total_steps += _SUBSTEPS
+                    side_new = _regime(y_new, c, k)
+                y, side = y_new, side_new
             t = t_next
     if not have1 and n_out:              # window beyond the last sample: end at the last
         e_hyd1, t_k1 = y[6], t_out[n_out - 1]

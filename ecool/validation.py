@@ -268,8 +268,8 @@ def write_report(path, figures_dir=None, params=None):
         "",
         _P_ONLY_NOTE,
         "**Compiled loop.** `simulate(..., method=\"compiled\")` (`ecool.fastloop`: RK4, "
-        "steps of at most 1 s aligned with the profile's breakpoints) against the adaptive "
-        "path at rtol 1e-9, reduced fidelity:",
+        "steps of at most 1 s aligned with the profile's breakpoints, 8 substeps where a "
+        "step crosses a kink) against the adaptive path at rtol 1e-9, reduced fidelity:",
         "",
         "| test | controller | max \\|dT_e\\| [mK] | max \\|d omega_fan\\| [rpm] |",
         "|---|---|---|---|",

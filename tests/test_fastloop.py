@@ -1,11 +1,13 @@
 """The compiled closed loop against the adaptive reference, hand calculations and itself.
 
 Tolerance against the reference: 10 mK on T_e for every Table A.2 test, with the reference
-at rtol 1e-9 (its own error there is below 0.1 mK). The RK4 step of 1 s crosses the clamp,
-the play's corners and the thermostat's corners at first order; the largest error measured
-is 4.5 mK (test 5, where the play leaves its dead zone while the fan is off). The adaptive
-path at its default rtol 1e-6 differs from its own rtol-1e-9 run by up to 22 mK, so the
-compiled loop is the more accurate of the two defaults.
+at rtol 1e-9. A step of 1 s that crosses a kink (the clamp, the play's dead zone, the
+thermostat's corners) is redone in 8 substeps; the largest error measured is 1.5 mK (test 5).
+The adaptive path at its default rtol 1e-6 differs from its own rtol-1e-9 run by up to
+22 mK, so the compiled loop is the more accurate of the two defaults. On random profiles
+(speed steps and ramps, ram air up to 30 m/s) a P-only loop oscillates through the play, and
+there the reference at rtol 1e-9 and at 1e-11 can differ by more than the compiled loop
+and the reference at 1e-11 (0.28 K against 14 mK on one seed): 20 mK, against rtol 1e-11.
 """
 
 import dataclasses
@@ -29,6 +31,7 @@ from ecool.units import rpm_to_rad_s
 
 P = PlantParameters()
 TOLERANCE_K = 0.010
+RANDOM_TOLERANCE_K = 0.020
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
 
@@ -42,6 +45,32 @@ def test_compiled_matches_the_adaptive_reference_on_every_table_a2_test(test):
     assert np.max(np.abs(run["T_r_K"] - ref["T_r_K"])) < TOLERANCE_K
     # the fan: 10 mK on T_e through the PID's 0.7 V/K and the map's slope, some 200 rpm/V
     assert np.max(np.abs(run["omega_fan_rpm"] - ref["omega_fan_rpm"])) < 2.0
+
+
+def _random_profile(seed):
+    """Seeded plausible profile: 600-2600 rpm steps and ramps, ram air 0-30 m/s, 1000-8000 s."""
+    rng = np.random.default_rng(seed)
+    duration = rng.uniform(1000.0, 8000.0)
+    times = np.r_[0.0, np.sort(rng.uniform(0.0, duration, rng.integers(1, 7)))]
+    t, w, v = [], [], []
+    for k, t_k in enumerate(times):
+        if k and rng.random() < 0.6:        # hold the previous level: a step
+            t.append(t_k); w.append(w[-1]); v.append(v[-1])
+        t.append(t_k)
+        w.append(rpm_to_rad_s(rng.uniform(600.0, 2600.0)))
+        v.append(rng.uniform(0.0, 30.0) if rng.random() < 0.5 else 0.0)
+    return Profile(np.array(t), np.array(w), np.array(v), 361.15, duration, f"random {seed}")
+
+
+@pytest.mark.parametrize("seed", [pytest.param(s, marks=pytest.mark.slow) if s > 2 else s
+                                  for s in range(24)])
+def test_compiled_matches_the_reference_on_random_profiles(seed):
+    prof = _random_profile(seed)
+    ctrl = (TABLE_A1_PID, TABLE_A1_P_ONLY, PID(2.0, 0.03, 0.5))[seed % 3]
+    # rtol 1e-11: on seed 9 the adaptive path at rtol 1e-9 is 0.28 K off its own 1e-11 run
+    ref = simulate(prof, ctrl, rtol=1e-11, atol=1e-10)
+    run = simulate(prof, ctrl, method="compiled")
+    assert np.max(np.abs(run["T_e_K"] - ref["T_e_K"])) < RANDOM_TOLERANCE_K
 
 
 def test_error_shrinks_with_the_step_and_steps_align_with_odd_breakpoints():
