@@ -265,10 +265,11 @@ def _matched(name, make, ref, rtols):
 
 
 def jit_times():
-    """Fresh interpreters: first ``integrate`` with an empty cache, then with a warm one."""
-    code = ("import time; t0 = time.perf_counter(); from ecool import fastloop, engine_test, "
-            "TABLE_A1_PID; t1 = time.perf_counter(); fastloop.integrate(engine_test(1), "
-            "TABLE_A1_PID); print(t1 - t0, time.perf_counter() - t1)")
+    """Fresh interpreters: CPU time of the first ``integrate`` with an empty cache, then with
+    a warm one (and of the import before it)."""
+    code = ("import time; t0 = time.process_time(); from ecool import fastloop, engine_test, "
+            "TABLE_A1_PID; t1 = time.process_time(); fastloop.integrate(engine_test(1), "
+            "TABLE_A1_PID); print(t1 - t0, time.process_time() - t1)")
     out = {}
     with tempfile.TemporaryDirectory() as cache:
         env = dict(os.environ, NUMBA_CACHE_DIR=cache)
@@ -361,7 +362,7 @@ def write_compiled_markdown(result, out_dir):
                                            r["tried"]) for r in result["rows"] if "tried" in r]
     lines += ["", "Baselines' rtol tried (the loosest within 3 mK is timed): "
               + "; ".join(tried) + ".", "",
-              "JIT compile (fresh interpreter, first `integrate` of test 1): "
+              "JIT compile (fresh interpreter, CPU time of the first `integrate` of test 1): "
               f"{jit['cold_cache']['first_call_s']:.2f} s with an empty cache, "
               f"{jit['warm_cache']['first_call_s']:.2f} s with the on-disk cache "
               f"(import of ecool.fastloop {jit['warm_cache']['import_s']:.2f} s).", "",
