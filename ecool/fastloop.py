@@ -374,9 +374,17 @@ def _segments(profile, t_end, p, load_torque):
     rows = []
     for t0, t1, w0, w1, v0, v1 in profile.segments(t_end):
         q0, m0 = heat_input(w0, p, load_torque), coolant_flow(w0, p)
+        q1, m1 = heat_input(w1, p, load_torque), coolant_flow(w1, p)
+        # The interpolation below is exact only for maps affine in the speed: check it at
+        # the midpoint, so that a changed engine map fails here instead of drifting.
+        w_mid = 0.5 * (w0 + w1)
+        for name, mid, a, b in (("heat_input", heat_input(w_mid, p, load_torque), q0, q1),
+                                ("coolant_flow", coolant_flow(w_mid, p), m0, m1)):
+            if not math.isclose(mid, 0.5 * (a + b), rel_tol=1e-9, abs_tol=1e-9):
+                raise ValueError(f"the compiled loop needs ecool.engine.{name} affine in the "
+                                 f"engine speed; it is not over {t0!r}-{t1!r} s")
         span = t1 - t0
-        rows.append((t0, t1, q0, (heat_input(w1, p, load_torque) - q0) / span, m0,
-                     (coolant_flow(w1, p) - m0) / span, v0, (v1 - v0) / span))
+        rows.append((t0, t1, q0, (q1 - q0) / span, m0, (m1 - m0) / span, v0, (v1 - v0) / span))
     return np.array(rows, dtype=float).reshape(-1, 8)
 
 

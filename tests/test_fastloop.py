@@ -62,7 +62,7 @@ def _random_profile(seed):
     return Profile(np.array(t), np.array(w), np.array(v), 361.15, duration, f"random {seed}")
 
 
-@pytest.mark.parametrize("seed", [pytest.param(s, marks=pytest.mark.slow) if s > 2 else s
+@pytest.mark.parametrize("seed", [s if s in (1, 2) else pytest.param(s, marks=pytest.mark.slow)
                                   for s in range(24)])
 def test_compiled_matches_the_reference_on_random_profiles(seed):
     prof = _random_profile(seed)
@@ -180,3 +180,11 @@ def test_metrics_follow_the_result_methods():
     assert m[0] == pytest.approx(mean_e, rel=1e-12) and m[1] == pytest.approx(peak_e, rel=1e-12)
     assert m[2] / (m[4] - m[3]) == pytest.approx(run.mean_hydraulic_power(2203.0, 2545.0),
                                                  rel=1e-12)
+
+
+def test_an_engine_map_that_is_not_affine_is_refused(monkeypatch):
+    # The loop interpolates Q_in linearly between breakpoints; a curved map must not drift.
+    monkeypatch.setattr(fastloop, "heat_input", lambda w, p, load=0.0: 10.0 * w ** 2)
+    with pytest.raises(ValueError, match="heat_input affine"):
+        fastloop.integrate(Profile(np.array([0.0, 100.0]), np.array([100.0, 200.0]),
+                                   np.zeros(2), 361.15, 100.0), TABLE_A1_PID)
