@@ -7,8 +7,10 @@ Modules, one concept each: ``parameters`` (every value with unit and source), ``
 P-only), ``linearize`` (state-space model and LQR), ``five_node`` (Appendix G network),
 ``future`` (hydraulic coolant pump and electric valve), ``profiles`` (Table A.2), ``simulate``,
 ``results``, ``rig`` (the test cell through its measurement chain), ``identification``
-(cleaning and fitting rig logs), ``validation``, ``plotting``, and ``equations`` (which
-functions compute which thesis equation, so that a lab forbidding one forbids them all).
+(cleaning and fitting rig logs), ``validation``, ``plotting``, ``equations`` (which functions
+compute which thesis equation, so that a lab forbidding one forbids them all), ``fastloop``
+(the compiled closed loop), ``batch`` (``sweep``: many controllers in one call) and ``widgets``
+(sliders in Jupyter).
 
 Examples
 --------
@@ -29,4 +31,12 @@ _tag_implementations()   # mark each implementation of a thesis equation (ecool.
 
 __all__ = ["PID", "POnly", "TABLE_A1_PID", "TABLE_A1_P_ONLY", "ParameterError",
            "PlantParameters", "Plant", "Profile", "ProfileError", "engine_test",
-           "read_profile_csv", "simulate"]
+           "read_profile_csv", "simulate", "sweep"]
+
+
+def __getattr__(name):
+    # ``ecool.sweep`` imports numba on first use only: ``import ecool`` stays light.
+    if name == "sweep":
+        from .batch import sweep
+        return sweep
+    raise AttributeError(f"module 'ecool' has no attribute {name!r}")
