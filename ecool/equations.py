@@ -54,6 +54,12 @@ CITING_ONLY = {
     "ecool.nusselt.reynolds_number": "Re, an input of eq. (2.7)",
     "ecool.nusselt.prandtl_number": "Pr, an input of eq. (2.7)",
     "ecool.hydraulics.flow_force_coefficients": "the flow-force terms that eq. (2.14) adds",
+    "ecool.batch.sweep": "eq. (2.19)'s mean power of whole simulated runs, not of a given signal",
+    "ecool.fastloop._rhs": "compiled (numba) closed-loop derivative; eq. (2.3) is one term inside "
+                           "dT_e/dt of the whole state vector. Compiled code cannot carry a "
+                           "tripwire: named as a limit in the instructor guide",
+    "ecool.fastloop._regime": "which side of eq. (2.3)'s corners the state is on (step control "
+                              "of the compiled loop), not the opening",
 }
 """Dotted name -> why a function that cites a listed equation does not compute it."""
 
