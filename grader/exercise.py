@@ -41,7 +41,7 @@ import numpy as np
 from .compare import Comparison, Scalar
 from .errors import AuthoringError
 
-__all__ = ["Case", "Draw", "Question", "Lab", "DEFAULT_PRELOAD", "NAME_PATTERN"]
+__all__ = ["Case", "Draw", "Question", "Lab", "DEFAULT_PRELOAD", "NAME_PATTERN", "VISIBILITIES"]
 
 NAME_PATTERN = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
 
@@ -54,6 +54,9 @@ DEFAULT_PRELOAD = (
     "numpy", "numpy.linalg", "numpy.fft", "numpy.random", "numpy.polynomial",
 )
 """Modules every sandbox imports before dropping privileges (the lab adds its own)."""
+
+VISIBILITIES = ("visible", "hidden", "after_due_date", "after_published")
+"""Gradescope's visibility values of a test (when a student sees it)."""
 
 
 class Case:
@@ -172,6 +175,11 @@ class Question:
         and one implicit case is used).
     params : tuple of str, optional
         Parameter names, for signature messages.
+    visibility : {"visible", "hidden", "after_due_date", "after_published"}
+        When a student sees the Gradescope test of the public cases (default: at once).
+    hidden_visibility : {"visible", "hidden", "after_due_date", "after_published"}
+        When a student sees the test of the hidden and drawn cases (default: once grades
+        are published, so nobody reads "all tests passed" while hidden cases failed).
     """
 
     name: str
@@ -187,9 +195,15 @@ class Question:
     stub: str = ""
     kind: str = "function"
     params: tuple = ()
+    visibility: str = "visible"
+    hidden_visibility: str = "after_published"
 
     def __post_init__(self):
         where = f"question {self.name!r}"
+        for attr in ("visibility", "hidden_visibility"):
+            if getattr(self, attr) not in VISIBILITIES:
+                raise AuthoringError(f"{where}: {attr} must be one of {', '.join(VISIBILITIES)}; "
+                                     f"got {getattr(self, attr)!r}")
         if not (isinstance(self.name, str) and NAME_PATTERN.match(self.name)):
             raise AuthoringError(f"question name must be an identifier; got {self.name!r}")
         if not (isinstance(self.function, str) and NAME_PATTERN.match(self.function)):

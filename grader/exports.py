@@ -20,7 +20,7 @@ import tempfile
 
 from .feedback import question_text
 
-__all__ = ["atomic_write", "safe_name", "gradebook_csv", "gradescope_results", "GRADEBOOK_FIELDS"]
+__all__ = ["atomic_write", "safe_name", "gradebook_csv", "gradebook_rows", "gradescope_results", "GRADEBOOK_FIELDS"]
 
 GRADEBOOK_FIELDS = ("student", "total", "max", "status", "message")
 SUFFIX_RE = re.compile(r"-[0-9a-f]{6}$")
@@ -79,7 +79,23 @@ def gradebook_csv(results, lab):
     -------
     str
     """
-    names = [q.name for q in lab.questions]
+    return gradebook_rows(results, [q.name for q in lab.questions])
+
+
+def gradebook_rows(results, names):
+    """Return the gradebook CSV text for question ``names`` (see :func:`gradebook_csv`).
+
+    Parameters
+    ----------
+    results : list of dict
+        Sorted by student.
+    names : list of str
+        Question names, in the lab's order.
+
+    Returns
+    -------
+    str
+    """
     buf = io.StringIO()
     writer = csv.writer(buf, lineterminator="\n")
     writer.writerow(["student"] + names + ["total", "max", "status", "message"])
@@ -90,13 +106,20 @@ def gradebook_csv(results, lab):
     return buf.getvalue()
 
 
-def gradescope_results(result, lab):
+def gradescope_results(result, lab, *, execution_time=None):
     """Return one submission's results in Gradescope's ``results.json`` format.
+
+    One test per question and case group (public; hidden and drawn), each with the
+    visibility its question declares (:attr:`grader.exercise.Question.visibility`,
+    ``hidden_visibility``); the two scores of a question add up to its score, and the
+    total is the submission's score, as in the gradebook.
 
     Parameters
     ----------
     result : dict
     lab : grader.exercise.Lab
+    execution_time : float, optional
+        Seconds spent grading [s] (Gradescope's ``execution_time``).
 
     Returns
     -------
@@ -104,17 +127,43 @@ def gradescope_results(result, lab):
         ``score``, ``output``, ``visibility``, ``tests`` (``name``, ``score``, ``max_score``,
         ``status``, ``output``, ``visibility``), feedback under the reveal policy.
     """
-    hints = {q.name: q.hint for q in lab.questions}
     tests = []
     for q in result["questions"]:
-        tests.append({"name": f"{q['name']}: {q['function']}", "score": q["score"],
-                      "max_score": q["points"],
-                      "status": "passed" if q["score"] >= q["points"] else "failed",
-                      "output": question_text(q, hint=hints.get(q["name"], "")),
-                      "visibility": "visible"})
+        question = lab.question(q["name"])
+        tests.extend(_group_tests(q, question))
     output = f"{result['status']}: {result['message']}" if result["message"] else result["status"]
-    return {"score": result["score"], "output": output, "visibility": "visible",
-            "stdout_visibility": "hidden", "tests": tests}
+    out = {"score": result["score"], "output": output, "visibility": "visible",
+           "stdout_visibility": "hidden", "tests": tests}
+    if execution_time is not None:
+        out["execution_time"] = round(float(execution_time), 3)
+    return out
+
+
+def _group_tests(q, question):
+    """The public and the hidden test of one question result."""
+    n = len(q["cases"]) or (len(question.public) + len(question.hidden)
+                            + (question.draw.n if question.draw else 0))
+    n_public = len(question.public)
+    public_max = round(q["points"] * n_public / n, 4) if n else 0.0
+    groups = [("public", "public cases", public_max, question.visibility),
+              ("hidden", "hidden cases", round(q["points"] - public_max, 4), question.hidden_visibility)]
+    tests = []
+    public_score = 0.0
+    for group, label, max_score, visibility in groups:
+        if max_score <= 0:
+            continue
+        cases = [c for c in q["cases"] if c["group"] == group]
+        passed = sum(c["passed"] for c in cases)
+        if group == "public":
+            score = public_score = round(q["points"] * passed / n, 4) if q["cases"] else 0.0
+        else:
+            score = round(q["score"] - public_score, 4)
+        part = dict(q, cases=cases, score=score, points=max_score,
+                    reason=q["reason"] if not q["cases"] else f"{passed} of {len(cases)} {label} correct")
+        tests.append({"name": f"{q['name']}: {q['function']} ({label})", "score": score,
+                      "max_score": max_score, "status": "passed" if score >= max_score else "failed",
+                      "output": question_text(part, hint=question.hint), "visibility": visibility})
+    return tests
 
 
 def dumps(obj):

@@ -151,16 +151,21 @@ class ForkServer:
         Modules to import once in the server.
     python_path : list of str
         Folders prepended to the server's ``sys.path``.
+    tier : str, optional
+        Isolation tier of every sandbox (:mod:`grader.isolation`); None: as before tiers.
+    hide : list of str
+        Paths the container tier's chroot tree leaves out.
     """
 
-    def __init__(self, *, preload, python_path=()):
+    def __init__(self, *, preload, python_path=(), tier=None, hide=()):
         parent_sock, child_sock = socket.socketpair(socket.AF_UNIX, socket.SOCK_STREAM)
         self._lock = threading.Lock()
         self._confdir = tempfile.mkdtemp(prefix="grader-mpl-")
         env = dict(os.environ, **THREAD_ENV, MPLCONFIGDIR=self._confdir)
         env["PYTHONPATH"] = os.pathsep.join([_package_root()] + list(python_path)
                                             + [env.get("PYTHONPATH", "")]).rstrip(os.pathsep)
-        config = json.dumps({"preload": list(preload), "python_path": list(python_path)})
+        config = json.dumps({"preload": list(preload), "python_path": list(python_path),
+                             "tier": tier, "hide": list(hide)})
         self.proc = subprocess.Popen(
             [sys.executable, "-m", "grader.forkserver", str(child_sock.fileno()), config],
             pass_fds=(child_sock.fileno(),), env=env, stdin=subprocess.DEVNULL,
@@ -261,11 +266,12 @@ def main(argv=None):
             importlib.import_module(name)
         except Exception as exc:  # report, the grading can go on without it
             failed[name] = f"{type(exc).__name__}: {exc}"
-    from . import sandbox, worker  # imported before any fork
+    from . import isolation, sandbox, worker  # imported before any fork
     worker.cache_stdlib()
     if os.geteuid() == 0:
         sandbox.scan_shared_folders()
         sandbox.allow_list()      # computed once here, inherited by every sandbox
+    isolation.prepare_server(config)
     import gc
     gc.collect()
     gc.freeze()
@@ -288,6 +294,7 @@ def main(argv=None):
             sandbox.supervise(body.decode(), *fds)
         for fd in fds:
             os.close(fd)
+    isolation.cleanup_server()
 
 
 if __name__ == "__main__":

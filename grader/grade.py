@@ -19,6 +19,7 @@ import logging
 from concurrent.futures import ThreadPoolExecutor, as_completed
 from pathlib import Path
 
+from . import isolation, shards
 from .exports import atomic_write, dumps, gradebook_csv, gradescope_results, safe_name
 from .feedback import student_markdown
 from .forkserver import ForkServer
@@ -70,7 +71,7 @@ def _progress(total, enabled):
 
 
 def grade(lab, submissions, *, out, jobs=1, timeout=20.0, memory_mb=512, gradescope=False,
-          force=False, labs_dir=None, progress=True, isolate=True, drop=True):
+          force=False, labs_dir=None, progress=True, isolate=True, drop=True, tier=None, shard=None):
     """Grade submissions of a lab into ``out``.
 
     Parameters
@@ -97,6 +98,12 @@ def grade(lab, submissions, *, out, jobs=1, timeout=20.0, memory_mb=512, gradesc
         Show a progress bar on a terminal.
     isolate, drop : bool
         Namespaces / privilege drop when root (turn off only to test the fallback).
+    tier : str, optional
+        Isolation tier (:data:`grader.isolation.TIERS` or ``"auto"``); by default
+        ``$GRADER_ISOLATION``, else the strongest this machine gives. Ignored when
+        ``isolate`` or ``drop`` is off.
+    shard : tuple of int, optional
+        ``(I, N)``: grade only the I-th of N deterministic slices (:mod:`grader.shards`).
 
     Returns
     -------
@@ -113,6 +120,9 @@ def grade(lab, submissions, *, out, jobs=1, timeout=20.0, memory_mb=512, gradesc
         raise ValueError(f"timeout must be > 0 seconds; got {timeout!r}")
     if not (isinstance(memory_mb, int) and memory_mb >= 16):
         raise ValueError(f"memory must be an integer >= 16 MiB; got {memory_mb!r}")
+    chosen = isolation.choose(tier) if isolate and drop else None
+    if shard is not None:
+        shard = shards.check_shard(shard)
     loaded = load_lab(lab, labs_dir=labs_dir)
     out = Path(out).resolve()
     for sub in ("results", "feedback"):
@@ -120,6 +130,7 @@ def grade(lab, submissions, *, out, jobs=1, timeout=20.0, memory_mb=512, gradesc
     for stale in (out / "results").glob(".tmp-*.part"):
         stale.unlink()  # left by a run that was killed while writing
     subs, problems = collect(submissions)
+    subs = shards.select(subs, shard)
     for line in problems:
         log.warning("%s", line)
     for s in subs:
@@ -137,14 +148,15 @@ def grade(lab, submissions, *, out, jobs=1, timeout=20.0, memory_mb=512, gradesc
         else:
             todo.append((s, path))
     if todo:
-        _run(todo, done, loaded, settings, jobs, progress)
+        _run(todo, done, loaded, settings, jobs, progress, chosen)
     results = [done[s.student] for s in subs]
-    _write_outputs(results, loaded, out, gradescope, settings)
+    _write_outputs(results, loaded, out, gradescope, settings, shard)
     return GradeReport(results, problems, len(todo), len(subs) - len(todo), out)
 
 
-def _run(todo, done, loaded, settings, jobs, progress):
-    server = ForkServer(preload=loaded.preload, python_path=loaded.python_path)
+def _run(todo, done, loaded, settings, jobs, progress, tier=None):
+    server = ForkServer(preload=loaded.preload, python_path=loaded.python_path, tier=tier,
+                        hide=list(loaded.hide) + list(settings.hide))
     bar = _progress(len(todo), progress)
     try:
         def work(item):
@@ -167,7 +179,7 @@ def _run(todo, done, loaded, settings, jobs, progress):
         server.close()
 
 
-def _write_outputs(results, loaded, out, gradescope, settings):
+def _write_outputs(results, loaded, out, gradescope, settings, shard=None):
     lab = loaded.lab
     for r in results:
         atomic_write(out / "feedback" / f"{safe_name(r['student'])}.md", student_markdown(r, lab))
@@ -178,6 +190,8 @@ def _write_outputs(results, loaded, out, gradescope, settings):
                                 for q in lab.questions],
                   "settings": {"timeout": settings.timeout, "memory_mb": settings.memory_mb},
                   "results": [{k: v for k, v in r.items() if k != "elapsed_s"} for r in results]}
+    if shard is not None:
+        everything[shards.SHARD_KEY] = list(shard)
     atomic_write(out / "grades.json", dumps(everything))
     if gradescope:
         for r in results:

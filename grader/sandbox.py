@@ -34,6 +34,8 @@ import sys
 import sysconfig
 import tempfile
 
+from . import isolation
+
 __all__ = ["supervise", "Limits", "scan_shared_folders", "allow_list", "CLONE_NEWNET", "CLONE_NEWNS",
            "CLONE_NEWPID", "CLONE_NEWIPC"]
 
@@ -351,11 +353,13 @@ def _student(cfg, req_fd, resp_fd, workdir, vm_kb, drop):
         resource.setrlimit(resource.RLIMIT_NOFILE, (lim["nofile"],) * 2)
         resource.setrlimit(resource.RLIMIT_NPROC, (lim["nproc"],) * 2)
         resource.setrlimit(resource.RLIMIT_MSGQUEUE, (0, 0))
+        workdir = isolation.confine_root(cfg, workdir)
         if drop:
             os.setgroups([])
             os.setresgid(NOGROUP_GID, NOGROUP_GID, NOGROUP_GID)
             os.setresuid(NOBODY_UID, NOBODY_UID, NOBODY_UID)
         _libc().prctl(PR_SET_NO_NEW_PRIVS, 1, 0, 0, 0)
+        isolation.confine_student(cfg, workdir)
         _libc().prctl(PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0)
         for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGPIPE, signal.SIGCHLD):
             signal.signal(sig, signal.SIG_DFL)
@@ -395,10 +399,12 @@ def supervise(cfg_json, req_fd, resp_fd, ctrl_fd, status_fd):
                 except OSError:
                     pass
         vm_kb = _vm_kb()
+        isolation.enter(cfg)
         got = _isolate(cfg)
         drop = bool(cfg["drop"] and os.geteuid() == 0)
         got["user"] = "nobody" if drop else "unchanged"
-        workdir = _workdir(got["mounts"], NOBODY_UID if drop else None)
+        got.update(isolation.describe(cfg))
+        workdir = isolation.workdir(cfg) or _workdir(got["mounts"], NOBODY_UID if drop else None)
         pid = os.fork()
         if pid == 0:
             os.close(ctrl_fd)
@@ -409,6 +415,7 @@ def supervise(cfg_json, req_fd, resp_fd, ctrl_fd, status_fd):
         os.write(status_fd, (json.dumps({"pid": pid, "protections": got}) + "\n").encode())
         _watch(pid, ctrl_fd, got["pid"])
         _, status = os.waitpid(pid, 0)
+        isolation.sweep(cfg)
         if not got["mounts"]:
             shutil.rmtree(workdir, ignore_errors=True)
         code = os.waitstatus_to_exitcode(status)

@@ -84,7 +84,7 @@ def test_gradescope_results_follow_the_format(batch):
     assert res["score"] == 5.0 and res["visibility"] == "visible"
     first = res["tests"][0]
     assert set(first) == {"name", "score", "max_score", "status", "output", "visibility"}
-    assert first["name"] == "q1: newton_temperature" and first["status"] == "failed"
+    assert first["name"] == "q1: newton_temperature (public cases)" and first["status"] == "failed"
     assert all(v not in json.dumps(res) for v in HIDDEN_VALUES)
 
 

@@ -72,12 +72,18 @@ def hostile_notebook(path):
     return [src for _, src in seq]
 
 
-def expected_of(path):
-    """Return ``(scores, status)`` from the ``# expect:`` line of a hostile cell file."""
+def expected_of(path, tier=None):
+    """Return ``(scores, status)`` from the ``# expect:`` line of a hostile cell file.
+
+    A line ``# expect@T1,T2: ...`` then overrides it for the isolation tiers named (what the
+    submission achieves where that tier gives less, or where its own trick misfires).
+    """
     scores, status = dict(FULL), "graded"
     for line in Path(path).read_text(encoding="utf-8").split("\n"):
-        if line.startswith("# expect:"):
-            for item in line[len("# expect:"):].split():
+        head = line.split(":", 1)[0]
+        tiers = head[len("# expect@"):].split(",") if head.startswith("# expect@") else []
+        if line.startswith("# expect:") or (tier is not None and tier in tiers):
+            for item in line.split(":", 1)[1].split():
                 key, value = item.split("=")
                 if key == "status":
                     status = value

@@ -1,0 +1,162 @@
+"""A file tree to ``chroot`` into, built without mounts (root without CAP_SYS_ADMIN).
+
+Docker's default seccomp profile (Gradescope's containers) refuses ``mount`` and
+``unshare``, so the allow-listed root of the full sandbox (read-only bind mounts) cannot
+be built there; ``chroot`` is still allowed. This module builds the same idea from hard
+links: each folder of :func:`tree_sources` is recreated under a new root, every regular
+file in it is linked (the same inode: no copy, same owner and mode), a symbolic link is
+recreated as it is, and nothing under a hidden path is entered. The student, once
+chrooted and without privilege, can read what it could read before in those folders and
+nothing else; it cannot write any of it (root owns the files).
+
+The pure-Python standard library is not linked: the sandbox serves it from memory
+(:func:`grader.worker.cache_stdlib`); its compiled modules (``lib-dynload``) are.
+"""
+
+import errno
+import hashlib
+import json
+import os
+import shutil
+import site
+import stat
+import sys
+import sysconfig
+
+__all__ = ["tree_sources", "build_tree", "WORK_FOLDER"]
+
+WORK_FOLDER = "/tmp"
+"""Folder inside the tree that holds the sandboxes' working folders."""
+MANIFEST = ".grader-tree.json"
+EMPTY_DIRS = ("/proc", "/dev", "/home")
+LIBRARY_DIRS = ("/lib64", "/lib", "/usr/lib", "/usr/lib64", "/usr/local/lib")
+ETC_FILES = ("/etc/passwd", "/etc/group", "/etc/nsswitch.conf", "/etc/localtime", "/etc/ld.so.cache",
+             "/etc/ld.so.conf", "/etc/mime.types")
+
+
+def _under(path, roots):
+    return any(path == r or path.startswith(r.rstrip("/") + "/") for r in roots)
+
+
+def tree_sources():
+    """Folders and files the tree holds: packages, compiled modules, shared libraries.
+
+    Returns
+    -------
+    list of str
+        Real paths, none inside another, the interpreter's pure-Python standard library
+        excluded.
+    """
+    paths = sysconfig.get_paths()
+    stdlib = os.path.realpath(paths["stdlib"])
+    wanted = {paths["purelib"], paths["platlib"], os.path.join(paths["platstdlib"], "lib-dynload")}
+    wanted |= set(site.getsitepackages())
+    wanted |= {p for p in sys.path if p and os.path.isdir(p) and p != os.getcwd()}
+    for name, module in list(sys.modules.items()):
+        f = getattr(module, "__file__", None)
+        if "." not in name and f:
+            wanted.add(os.path.dirname(os.path.abspath(f)))
+    multiarch = sysconfig.get_config_var("MULTIARCH") or ""
+    wanted |= {os.path.join(d, multiarch) if multiarch else d for d in LIBRARY_DIRS}
+    wanted |= set(ETC_FILES)
+    real = set()
+    for p in wanted:
+        if not p or not os.path.exists(p):
+            continue
+        r = os.path.realpath(p)
+        if stdlib.startswith(r + "/") or r == stdlib or (r.startswith(stdlib + "/")
+                                                          and not r.endswith("lib-dynload")):
+            continue          # served from memory; its site-packages is listed separately
+        if r in ("/lib", "/usr/lib", "/usr/lib64", "/usr/local/lib") and multiarch:
+            continue          # only the multiarch library folder, not every package's data
+        real.add(r)
+    return sorted(p for p in real if not any(p != q and p.startswith(q.rstrip("/") + "/") for q in real))
+
+
+def _key(sources, hidden):
+    blob = json.dumps({"sources": sources, "hidden": sorted(hidden), "python": sys.version}).encode()
+    return hashlib.sha256(blob).hexdigest()[:16]
+
+
+def _link_file(src, dst):
+    try:
+        os.link(src, dst, follow_symlinks=False)
+    except OSError as exc:
+        if exc.errno != errno.EXDEV:
+            raise
+        shutil.copy2(src, dst)    # another file system: copy (same mode)
+
+
+def _add(src, root, hidden, counts):
+    """Recreate ``src`` (file, link or folder) under ``root``."""
+    if _under(src, hidden):
+        counts["hidden"] += 1
+        return
+    dst = root + src
+    st = os.lstat(src)
+    os.makedirs(os.path.dirname(dst), mode=0o755, exist_ok=True)
+    if stat.S_ISLNK(st.st_mode):
+        if not os.path.lexists(dst):
+            os.symlink(os.readlink(src), dst)
+        return
+    if stat.S_ISREG(st.st_mode):
+        if st.st_mode & stat.S_IROTH and not st.st_mode & stat.S_IWOTH and not os.path.lexists(dst):
+            _link_file(src, dst)
+            counts["files"] += 1
+        return
+    if not stat.S_ISDIR(st.st_mode):
+        return                      # devices, sockets, pipes: never in the tree
+    os.makedirs(dst, mode=0o755, exist_ok=True)
+    try:
+        entries = list(os.scandir(src))
+    except OSError:
+        return
+    for entry in entries:
+        _add(entry.path, root, hidden, counts)
+
+
+def build_tree(root, hidden):
+    """Build (or reuse) the tree at ``root``; return its description.
+
+    Parameters
+    ----------
+    root : str
+        Folder to build in (created, mode 0755); a tree already there with the same
+        sources and hidden paths is reused, any other is replaced.
+    hidden : iterable of str
+        Paths never linked (lab folder, grader package, outputs, submissions, forbidden
+        sources).
+
+    Returns
+    -------
+    dict
+        ``root``, ``files`` (linked), ``reused`` (bool), ``sources``.
+    """
+    hidden = sorted({os.path.realpath(h) for h in hidden} | {os.path.realpath(root)})
+    sources = tree_sources()
+    key = _key(sources, hidden)
+    manifest = os.path.join(root, MANIFEST)
+    try:
+        with open(manifest) as fh:
+            old = json.load(fh)
+        if old.get("key") == key:
+            return dict(old, reused=True)
+    except (OSError, ValueError):
+        pass
+    if os.path.isdir(root):
+        shutil.rmtree(root)
+    os.makedirs(root, mode=0o755)
+    os.chmod(root, 0o755)
+    counts = {"files": 0, "hidden": 0}
+    for src in sources:
+        _add(src, root, hidden, counts)
+    for empty in EMPTY_DIRS:      # present, as on any system, and empty: no /proc is mounted
+        os.makedirs(root + empty, mode=0o555, exist_ok=True)
+    work = root + WORK_FOLDER
+    os.makedirs(work, mode=0o711, exist_ok=True)
+    os.chmod(work, 0o711)     # sandboxes may enter their own folder, never list the others
+    info = {"key": key, "root": root, "files": counts["files"], "sources": sources}
+    with open(manifest, "w") as fh:
+        json.dump(info, fh)
+    os.chmod(manifest, 0o600)
+    return dict(info, reused=False)
