@@ -74,7 +74,8 @@ def tree_sources():
 
 
 def _key(sources, hidden):
-    blob = json.dumps({"sources": sources, "hidden": sorted(hidden), "python": sys.version}).encode()
+    inside = sorted(h for h in hidden if _under(h, sources))    # only these change the tree
+    blob = json.dumps({"sources": sources, "hidden": inside, "python": sys.version}).encode()
     return hashlib.sha256(blob).hexdigest()[:16]
 
 
