@@ -8,9 +8,16 @@ two submissions at a time. otter-grader is installed into its own virtual enviro
 Usage::
 
     python benchmarks/bench_grader.py [--count 100] [--otter-count 100] [--jobs 2]
+    python benchmarks/bench_grader.py --labs [--copies 8] [--tiers full,container]
 
 Writes ``benchmarks/results/grader.json`` and ``benchmarks/results/grader.md``. When otter
 cannot be installed or run, the reason is recorded there and our numbers are still reported.
+
+``--labs`` measures real lab notebooks instead: for each lab's own ``submissions/correct.ipynb``,
+one plain nbclient execution (the baseline an instructor would pick), then ``--copies`` copies
+graded with ``--jobs`` under each isolation tier, in the same run. The fixed cost (loading the
+lab, starting the fork server) and the per-submission cost are reported separately. Writes
+``benchmarks/results/grader_labs.json`` and ``grader_labs.md``.
 """
 
 import argparse
@@ -202,12 +209,92 @@ def bench_otter(paths, work, jobs):
     return stats, {s: score for s, _, score, _, _ in rows}
 
 
+# ---------------------------------------------------------------------------- real labs
+def plain_execution(notebook):
+    """Seconds of one nbclient execution of ``notebook`` in a fresh kernel (cwd: its folder)."""
+    import nbclient
+    import nbformat
+    nb = nbformat.read(str(notebook), as_version=4)
+    started = time.monotonic()
+    nbclient.NotebookClient(nb, timeout=600, kernel_name="python3", allow_errors=True,
+                            resources={"metadata": {"path": str(notebook.parent)}}).execute()
+    return time.monotonic() - started
+
+
+def fixed_cost(lab, tier):
+    """Seconds to load the lab and to start its fork server (paid once per batch)."""
+    from grader.forkserver import ForkServer
+    from grader.labs import load_lab
+    t0 = time.monotonic()
+    loaded = load_lab(str(lab))
+    t1 = time.monotonic()
+    server = ForkServer(preload=loaded.preload, python_path=loaded.python_path, tier=tier,
+                        hide=list(loaded.hide))
+    t2 = time.monotonic()
+    server.close()
+    return round(t1 - t0, 3), round(t2 - t1, 3)
+
+
+def bench_lab(lab, copies, jobs, tiers, work):
+    """Plain execution against grading ``copies`` copies of the lab's correct submission."""
+    notebook = lab / "submissions" / "correct.ipynb"
+    row = {"lab": lab.name, "copies": copies, "jobs": jobs, "plain_nbclient_s": round(plain_execution(notebook), 3)}
+    subs = work / lab.name
+    subs.mkdir(parents=True)
+    for i in range(copies):
+        (subs / f"s{i}.ipynb").write_bytes(notebook.read_bytes())
+    for tier in tiers:
+        load_s, server_s = fixed_cost(lab, tier)
+        started = time.monotonic()
+        report = grade(str(lab), [str(subs)], out=work / f"{lab.name}-{tier}", jobs=jobs, force=True,
+                       progress=False, tier=tier)
+        wall = time.monotonic() - started
+        per = sorted(r["elapsed_s"] for r in report.results)
+        row[tier] = {"wall_s": round(wall, 3), "ratio_to_plain": round(wall / row["plain_nbclient_s"], 2),
+                     "load_lab_s": load_s, "fork_server_s": server_s,
+                     "per_submission_median_s": round(statistics.median(per), 3),
+                     "scores": sorted({r["score"] for r in report.results})}
+    return row
+
+
+def main_labs(args):
+    work = Path(tempfile.mkdtemp(prefix="bench-grader-labs-"))
+    tiers = args.tiers.split(",")
+    rows = [bench_lab(lab, args.copies, args.jobs, tiers, work)
+            for lab in sorted((REPO / "labs").glob("[0-9]*")) if (lab / "submissions" / "correct.ipynb").is_file()]
+    result = {"machine": {"cpus": os.cpu_count(), "python": sys.version.split()[0], "root": os.geteuid() == 0,
+                          "load_average_1min_at_end": round(os.getloadavg()[0], 1)}, "labs": rows}
+    RESULTS.mkdir(parents=True, exist_ok=True)
+    (RESULTS / "grader_labs.json").write_text(json.dumps(result, indent=1) + "\n")
+    lines = ["# Grading real lab notebooks", "",
+             f"Each lab's `submissions/correct.ipynb`: one plain nbclient execution, then {args.copies} copies "
+             f"graded {args.jobs} at a time, per isolation tier, same run; {os.cpu_count()} CPUs, Python "
+             f"{result['machine']['python']}, 1-min load average at the end "
+             f"{result['machine']['load_average_1min_at_end']} (the machine is shared).", "",
+             "| lab | plain nbclient [s] | tier | batch wall [s] | ratio | load lab [s] | fork server [s] "
+             "| per submission, median [s] |", "|---|---|---|---|---|---|---|---|"]
+    for row in rows:
+        for tier in tiers:
+            t = row[tier]
+            lines.append(f"| {row['lab']} | {row['plain_nbclient_s']} | {tier} | {t['wall_s']} | "
+                         f"{t['ratio_to_plain']}x | {t['load_lab_s']} | {t['fork_server_s']} | "
+                         f"{t['per_submission_median_s']} |")
+    (RESULTS / "grader_labs.md").write_text("\n".join(lines) + "\n")
+    print(json.dumps(result, indent=1))
+    return 0
+
+
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--labs", action="store_true", help="real lab notebooks against plain nbclient")
+    parser.add_argument("--copies", type=int, default=8, help="copies per lab with --labs (default 8)")
+    parser.add_argument("--tiers", default="full,container", help="isolation tiers with --labs")
     parser.add_argument("--count", type=int, default=100)
     parser.add_argument("--otter-count", type=int, default=None, help="submissions for otter (default: all)")
     parser.add_argument("--jobs", type=int, default=2)
     args = parser.parse_args(argv)
+    if args.labs:
+        return main_labs(args)
     work = Path(tempfile.mkdtemp(prefix="bench-grader-"))
     paths = make_submissions(work / "subs", args.count)
     ours, our_scores = bench_ours(paths, work / "ours-out", args.jobs)

@@ -9,6 +9,7 @@ array([1. , 2.5])
 """
 
 import hashlib
+import threading
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -17,7 +18,7 @@ from .errors import AuthoringError, ProtocolError
 from .exercise import rng_for
 from .protocol import decode_value, encode_value
 
-__all__ = ["CaseSpec", "submission_seed", "build_cases", "canonical"]
+__all__ = ["CaseSpec", "submission_seed", "build_cases", "canonical", "FixedCaseReference"]
 
 
 @dataclass
@@ -134,4 +135,55 @@ def build_cases(question, reference, *, seed, position, public_only=False):
     for spec in specs:
         spec.expected = _expected(question, reference, spec, spec.name)
     return specs
+
+
+class FixedCaseReference:
+    """A reference that computes the expected output of each *fixed* case once per batch.
+
+    The public and hidden cases written in ``exercises.py`` are the same for every
+    submission, so their expected outputs are computed at the first call and reused;
+    drawn cases (other inputs for each submission) always call the reference. A call is
+    recognised as a fixed case when it passes that case's very input objects.
+
+    Parameters
+    ----------
+    question : Question
+    reference : callable
+        The trusted reference (deterministic: same inputs, same output).
+
+    Examples
+    --------
+    >>> from grader.exercise import Case, Question
+    >>> calls = []
+    >>> ref = lambda x: calls.append(x) or 2 * x
+    >>> q = Question("q1", function="f", points=1, reference=ref, public=[Case(1.0)])
+    >>> cached = FixedCaseReference(q, ref)
+    >>> [float(cached(*q.public[0].args)) for _ in range(3)], calls
+    ([2.0, 2.0, 2.0], [1.0])
+    >>> float(cached(1.0)), calls            # equal but not the same object: computed
+    (2.0, [1.0, 1.0])
+    """
+
+    def __init__(self, question, reference):
+        self.question, self.reference = question, reference
+        self._fixed = list(question.public) + list(question.hidden)
+        self._done = {}
+        self._lock = threading.Lock()
+
+    def _which(self, args, kwargs):
+        for i, case in enumerate(self._fixed):
+            if len(case.args) == len(args) and all(a is b for a, b in zip(case.args, args)) \
+                    and case.kwargs.keys() == kwargs.keys() \
+                    and all(case.kwargs[k] is kwargs[k] for k in kwargs):
+                return i
+        return None
+
+    def __call__(self, *args, **kwargs):
+        i = self._which(args, kwargs)
+        if i is None:
+            return self.reference(*args, **kwargs)
+        with self._lock:
+            if i not in self._done:
+                self._done[i] = self.reference(*args, **kwargs)
+            return self._done[i]
 

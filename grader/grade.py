@@ -20,6 +20,7 @@ from concurrent.futures import ThreadPoolExecutor, as_completed
 from pathlib import Path
 
 from . import isolation, shards
+from .cases import FixedCaseReference
 from .exports import atomic_write, dumps, gradebook_csv, gradescope_results, safe_name
 from .feedback import student_markdown
 from .forkserver import ForkServer
@@ -124,6 +125,7 @@ def grade(lab, submissions, *, out, jobs=1, timeout=20.0, memory_mb=512, gradesc
     if shard is not None:
         shard = shards.check_shard(shard)
     loaded = load_lab(lab, labs_dir=labs_dir)
+    loaded.references = {q.name: FixedCaseReference(q, loaded.references[q.name]) for q in loaded.lab.questions}
     out = Path(out).resolve()
     for sub in ("results", "feedback"):
         (out / sub).mkdir(parents=True, exist_ok=True)
