@@ -199,3 +199,45 @@ def test_root_without_cap_sys_admin_detects_the_container_tier_and_holds(tmp_pat
     assert run.returncode == 0, run.stderr
     data = json.loads((tmp_path / "out" / "grades.json").read_text())
     _assert_expected({r["student"]: r for r in data["results"]}, "container", names)
+
+
+UNPRIVILEGED = 65534
+
+
+def _interpreter_usable_as(uid):
+    """Whether ``uid`` can run this interpreter and read the checkout (not under /root, say)."""
+    def body():
+        os.setgroups([])
+        os.setresgid(uid, uid, uid)
+        os.setresuid(uid, uid, uid)
+        return all(os.access(p, os.R_OK | os.X_OK) for p in (sys.executable, sys.prefix, str(REPO),
+                                                              os.path.dirname(confine.__file__)))
+    return _in_child(body) is True
+
+
+@pytest.mark.skipif(os.geteuid() != 0, reason="the test becomes an unprivileged user from root")
+def test_an_unprivileged_grader_picks_a_lower_tier_and_holds(tmp_path):
+    if not _interpreter_usable_as(UNPRIVILEGED):
+        pytest.skip(f"uid {UNPRIVILEGED} cannot run {sys.executable} or read the checkout here")
+    os.chmod(tmp_path, 0o777)
+    names = _cases("landlock")
+    subs = tmp_path / "subs"
+    subs.mkdir()
+    for name in names:
+        write_notebook(subs / f"{name}.ipynb", hostile_notebook(CORPUS_DIR / f"{name}.cells"))
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(REPO), str(REPO / "tests")]), HOME=str(tmp_path))
+    env.pop(isolation.ENV_VAR, None)
+
+    def as_user():
+        os.setgroups([])
+        os.setresgid(UNPRIVILEGED, UNPRIVILEGED, UNPRIVILEGED)
+        os.setresuid(UNPRIVILEGED, UNPRIVILEGED, UNPRIVILEGED)
+
+    run = subprocess.run([sys.executable, "-m", "grader", "-q", "grade", str(LAB_DIR), str(subs), "--out",
+                          str(tmp_path / "out"), "--jobs", "2", "--timeout", "6", "--memory", "256"],
+                         capture_output=True, text=True, env=env, preexec_fn=as_user, timeout=600)
+    assert run.returncode == 0, run.stderr
+    results = {r["student"]: r for r in json.loads((tmp_path / "out" / "grades.json").read_text())["results"]}
+    tier = results[names[0]]["protections"]["tier"]
+    assert tier in ("userns", "landlock"), tier
+    _assert_expected(results, tier, names)
