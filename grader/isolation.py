@@ -274,6 +274,7 @@ def workdir(cfg):
     root = cfg["tree"]
     inside = f"{chroot_tree.WORK_FOLDER}/w{os.getpid()}"
     path = root + inside
+    shutil.rmtree(path, ignore_errors=True)       # left by a supervisor of the same pid that died
     os.mkdir(path, 0o700)
     os.chown(path, cfg["uid"], cfg["uid"])
     cfg["inside"] = inside
