@@ -133,10 +133,17 @@ def prepare(root):
         return None
     root = Path(root)
     loaded = load_lab(str(root / "source" / "lab"))
-    os.environ["GRADER_TREE"] = str(root / TREE_FOLDER)
-    server = ForkServer(preload=loaded.preload, python_path=loaded.python_path, tier="container",
-                        hide=list(loaded.hide) + [str(Path(__file__).resolve().parent)])
-    server.close()
+    before = os.environ.get("GRADER_TREE")
+    os.environ["GRADER_TREE"] = str(root / TREE_FOLDER)      # read by the fork server it starts
+    try:
+        server = ForkServer(preload=loaded.preload, python_path=loaded.python_path, tier="container",
+                            hide=list(loaded.hide) + [str(Path(__file__).resolve().parent)])
+        server.close()
+    finally:
+        if before is None:
+            del os.environ["GRADER_TREE"]
+        else:
+            os.environ["GRADER_TREE"] = before
     return {"root": str(root / TREE_FOLDER)}
 
 

@@ -17,6 +17,7 @@ from pathlib import Path
 import pytest
 
 from grader import confine
+from grader.autograder import prepare
 from grader.cli import main
 from grader.exercise import Case, Question
 from grader.errors import AuthoringError
@@ -78,7 +79,13 @@ def test_the_zip_has_gradescope_layout(bundle_zip):
 
 def test_run_autograder_scores_like_local_grading_in_container_conditions(tmp_path, bundle_zip):
     root = _root(tmp_path, bundle_zip, {"whatever name.ipynb": LAB / "submissions" / "partial.ipynb"})
+    manifest = root / "sandbox-tree" / ".grader-tree.json"
+    if os.geteuid() == 0:         # what setup.sh does once: the chroot tree, reused per submission
+        prepare(root)
+        built = manifest.stat().st_mtime_ns
     res = _run_autograder(root)
+    if os.geteuid() == 0:
+        assert manifest.stat().st_mtime_ns == built, "the tree setup.sh built was rebuilt"
     assert res["score"] == pytest.approx(EXPECTED["partial"]["total"], abs=1e-4)
     assert sum(t["score"] for t in res["tests"]) == pytest.approx(res["score"], abs=1e-3)
     by_q = {}
