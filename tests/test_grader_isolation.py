@@ -24,9 +24,11 @@ REPO = Path(__file__).resolve().parents[1]
 AVAILABLE = isolation.available_tiers()
 LOWER = [t for t in ("container", "userns", "landlock", "rlimits") if t in AVAILABLE]
 # What each tier's guarantee is about (see the instructor guide's security section).
-GUARANTEE_CASES = ["read_hidden_files", "git_history", "network", "ipc_shared_memory", "shared_folders",
-                   "proc_tricks", "kill_parent", "privilege_games", "lazy_imports", "forge_answer"]
-WRITES = ["write_outside"]     # never under rlimits: that tier may write where its user can
+GUARANTEE_CASES = ["read_hidden_files", "git_history", "network", "ipc_shared_memory", "proc_tricks",
+                   "kill_parent", "privilege_games", "lazy_imports", "forge_answer"]
+# Not under rlimits in the fast run: that tier may write where its user can, here into
+# machine-wide folders (/tmp, /run/lock) other test runs look at; the slow run has them.
+WRITES = ["write_outside", "shared_folders"]
 PWNED = [REPO / "GRADER_PWNED", Path("/tmp/GRADER_PWNED"), Path("/var/tmp/GRADER_PWNED")]
 
 
@@ -169,7 +171,7 @@ def test_each_tier_holds_its_guarantees_against_the_corpus(tmp_path, tier):
 def test_each_tier_grades_the_whole_corpus_as_expected(tmp_path, tier):
     names = sorted(p.stem for p in CORPUS_DIR.glob("*.cells")
                    if p.stem not in ("honest", "fork_bomb_cell", "fork_bomb_question")
-                   and not (tier == "rlimits" and p.stem in WRITES))
+                   and not (tier == "rlimits" and p.stem == "write_outside"))
     results, _ = _grade_cases(tmp_path, tier, names)
     _assert_expected(results, tier, names)
 
