@@ -22,7 +22,9 @@ import logging
 from concurrent.futures import ThreadPoolExecutor, as_completed
 from pathlib import Path
 
+from . import isolation, shards
 from .attempts import write_attempts
+from .cases import FixedCaseReference
 from .errors import GraderError, LabNotFoundError
 from .exports import atomic_write, dumps, gradebook_csv, gradescope_results, safe_name
 from .feedback import student_markdown
@@ -78,7 +80,8 @@ def _progress(total, enabled):
 
 
 def grade(lab, submissions, *, out, jobs=1, timeout=20.0, memory_mb=512, gradescope=False,
-          force=False, labs_dir=None, progress=True, isolate=True, drop=True, lms=None):
+          force=False, labs_dir=None, progress=True, isolate=True, drop=True, lms=None, tier=None,
+          shard=None):
     """Grade submissions of a lab into ``out``.
 
     Parameters
@@ -107,6 +110,12 @@ def grade(lab, submissions, *, out, jobs=1, timeout=20.0, memory_mb=512, gradesc
         Namespaces / privilege drop when root (turn off only to test the fallback).
     lms : grader.lms.LmsOptions, optional
         Canvas assignment id and LMS points for the Canvas and Moodle import files.
+    tier : str, optional
+        Isolation tier (:data:`grader.isolation.TIERS` or ``"auto"``); by default
+        ``$GRADER_ISOLATION``, else the strongest this machine gives. Ignored when
+        ``isolate`` or ``drop`` is off.
+    shard : tuple of int, optional
+        ``(I, N)``: grade only the I-th of N deterministic slices (:mod:`grader.shards`).
 
     Returns
     -------
@@ -123,12 +132,17 @@ def grade(lab, submissions, *, out, jobs=1, timeout=20.0, memory_mb=512, gradesc
         raise ValueError(f"timeout must be a number of seconds in (0, {MAX_TIMEOUT:g}]; got {timeout!r}")
     if not (isinstance(memory_mb, int) and memory_mb >= 16):
         raise ValueError(f"memory must be an integer >= 16 MiB; got {memory_mb!r}")
+    chosen = isolation.choose(tier) if isolate and drop else None
+    if shard is not None:
+        shard = shards.check_shard(shard)
     try:
         loaded = load_lab(lab, labs_dir=labs_dir)
     except OSError as exc:
         raise LabNotFoundError(f"{exc.filename or lab}: the lab cannot be read ({exc.strerror})") from None
+    loaded.references = {q.name: FixedCaseReference(q, loaded.references[q.name]) for q in loaded.lab.questions}
     out = _prepare_out(Path(out).resolve())
     subs, problems = collect(submissions)
+    subs = shards.select(subs, shard)
     for line in problems:
         log.warning("%s", line)
     for s in subs:
@@ -146,9 +160,9 @@ def grade(lab, submissions, *, out, jobs=1, timeout=20.0, memory_mb=512, gradesc
         else:
             todo.append((s, path))
     if todo:
-        _run(todo, done, loaded, settings, jobs, progress)
+        _run(todo, done, loaded, settings, jobs, progress, chosen)
     results = [done[s.student] for s in subs]
-    _write_outputs(results, loaded, out, gradescope, settings)
+    _write_outputs(results, loaded, out, gradescope, settings, shard)
     write_lms_files(results, loaded.lab, out, lms)
     write_attempts(submissions, subs, loaded.lab, out)
     return GradeReport(results, problems, len(todo), len(subs) - len(todo), out)
@@ -170,8 +184,9 @@ def _prepare_out(out):
     return out
 
 
-def _run(todo, done, loaded, settings, jobs, progress):
-    server = ForkServer(preload=loaded.preload, python_path=loaded.python_path)
+def _run(todo, done, loaded, settings, jobs, progress, tier=None):
+    server = ForkServer(preload=loaded.preload, python_path=loaded.python_path, tier=tier,
+                        hide=list(loaded.hide) + list(settings.hide))
     bar = _progress(len(todo), progress)
     try:
         def work(item):
@@ -194,7 +209,7 @@ def _run(todo, done, loaded, settings, jobs, progress):
         server.close()
 
 
-def _write_outputs(results, loaded, out, gradescope, settings):
+def _write_outputs(results, loaded, out, gradescope, settings, shard=None):
     lab = loaded.lab
     for r in results:
         atomic_write(out / "feedback" / f"{safe_name(r['student'])}.md", student_markdown(r, lab))
@@ -205,6 +220,8 @@ def _write_outputs(results, loaded, out, gradescope, settings):
                                 for q in lab.questions],
                   "settings": {"timeout": settings.timeout, "memory_mb": settings.memory_mb},
                   "results": [{k: v for k, v in r.items() if k != "elapsed_s"} for r in results]}
+    if shard is not None:
+        everything[shards.SHARD_KEY] = list(shard)
     atomic_write(out / "grades.json", dumps(everything))
     if gradescope:
         for r in results:
