@@ -173,8 +173,9 @@ class ForkServer:
                    **{k: os.environ[k] for k in PASSED_ENV if k in os.environ})
         env["PYTHONPATH"] = os.pathsep.join([_package_root()] + list(python_path)
                                             + [os.environ.get("PYTHONPATH", "")]).rstrip(os.pathsep)
+        # the container tier's kept tree travels in the config: the server's environment is minimal
         config = json.dumps({"preload": list(preload), "python_path": list(python_path),
-                             "tier": tier, "hide": list(hide)})
+                             "tier": tier, "hide": list(hide), "tree": os.environ.get("GRADER_TREE")})
         self.proc = subprocess.Popen(
             [sys.executable, "-m", "grader.forkserver", str(child_sock.fileno()), config],
             pass_fds=(child_sock.fileno(),), env=env, stdin=subprocess.DEVNULL,

@@ -402,7 +402,7 @@ def prepare_server(config):
         allow_list()              # computed once here, inherited by every sandbox
     if _SERVER["tier"] != "container":
         return None
-    root = config.get("tree") or os.environ.get("GRADER_TREE")
+    root = config.get("tree")         # the parent's GRADER_TREE (see ForkServer)
     if not root:
         _SERVER["temp"] = tempfile.mkdtemp(prefix="grader-tree-")
         root = os.path.join(_SERVER["temp"], "root")
