@@ -22,10 +22,13 @@ from pathlib import Path
 from .errors import GraderError
 from .exports import atomic_write, dumps, gradebook_rows
 
-__all__ = ["parse_shard", "check_shard", "shard_of", "select", "merge", "MergeError"]
+__all__ = ["parse_shard", "check_shard", "shard_of", "select", "merge", "MergeError", "PER_SHARD_FILES"]
 
 SHARD_KEY = "shard"
 """Key of ``grades.json`` naming the shard (absent from unsharded and merged outputs)."""
+PER_SHARD_FILES = ("attempts.csv", "attempts.md", "canvas_import.csv", "moodle_grades.csv")
+"""Summaries each shard writes of its own students; the merge keeps them per shard, in
+``per-shard/I/`` of the merged folder, rather than re-deriving them."""
 
 
 class MergeError(GraderError):
@@ -152,13 +155,18 @@ def _write(loaded, first, out, gradescope):
     results = sorted((r for _, data in loaded for r in data["results"]), key=lambda r: r["student"])
     for sub in ("results", "feedback"):
         (out / sub).mkdir(parents=True, exist_ok=True)
-    for folder, _ in loaded:
+    for folder, data in loaded:
         for sub in ("results", "feedback"):
             for path in sorted((folder / sub).glob("*")):
                 if path.is_file() and not path.name.startswith(".tmp-"):
                     shutil.copy2(path, out / sub / path.name)
         if gradescope:
             shutil.copytree(folder / "gradescope", out / "gradescope", dirs_exist_ok=True)
+        kept = out / "per-shard" / str(data[SHARD_KEY][0])
+        for name in PER_SHARD_FILES:
+            if (folder / name).is_file():
+                kept.mkdir(parents=True, exist_ok=True)
+                shutil.copy2(folder / name, kept / name)
     names = [q["name"] for q in first["questions"]]
     atomic_write(out / "gradebook.csv", gradebook_rows(results, names))
     everything = {k: v for k, v in first.items() if k != SHARD_KEY}

@@ -7,7 +7,7 @@ from pathlib import Path
 import pytest
 
 from grader.cli import main
-from grader.shards import parse_shard, select, shard_of
+from grader.shards import PER_SHARD_FILES, parse_shard, select, shard_of
 from grader.submissions import Submission
 from grader_support import CORPUS_DIR, LAB_DIR, hostile_notebook, write_notebook
 
@@ -49,6 +49,13 @@ def test_shards_partition_the_submissions_stably():
 
 def test_merged_outputs_equal_the_unsharded_run(runs):
     whole, merged = _files(runs / "whole"), _files(runs / "merged")
+    # the per-shard summaries (attempt logs, LMS files) are kept per shard, not re-derived
+    kept = {rel for rel in merged if rel.startswith("per-shard/")}
+    assert {rel.split("/")[-1] for rel in kept} == {n for n in PER_SHARD_FILES if n in whole}
+    assert {rel.split("/")[1] for rel in kept} == {"1", "2", "3"}
+    for name in PER_SHARD_FILES:
+        whole.pop(name, None)
+    merged = {rel: p for rel, p in merged.items() if rel not in kept}
     assert set(whole) == set(merged)
     for rel, path in whole.items():
         if rel.startswith("results/"):
