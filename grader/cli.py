@@ -1,7 +1,8 @@
-"""The ``grader`` command: a thin layer over :func:`grader.assign.assign` and :func:`grader.grade.grade`.
+"""The ``grader`` command: a thin layer over :func:`grader.assign.assign`, :func:`grader.grade.grade` and :func:`grader.audit.audit`.
 
 Exit codes: 0 done (individual bad submissions are reported, one line each, and graded
-as errors); 2 usage error, unknown lab, malformed lab, or nothing to grade.
+as errors); 1 the audit found surviving mutants; 2 usage error, unknown lab, malformed lab,
+or nothing to grade.
 """
 
 import argparse
@@ -35,7 +36,32 @@ def build_parser():
                    help="MiB per submission beyond the preloaded modules (default 512)")
     g.add_argument("--gradescope", action="store_true", help="also write Gradescope results.json")
     g.add_argument("--force", action="store_true", help="regrade submissions already graded")
+    u = sub.add_parser("audit", help="mutation-test the lab's cases: which wrong solutions keep "
+                                     "more than half of the points")
+    u.add_argument("lab", help="lab name or folder")
+    u.add_argument("--out", default=None, help="folder for audit.md and audit.json")
+    u.add_argument("--question", action="append", default=None,
+                   help="audit only this question (repeatable)")
+    u.add_argument("--draws", type=int, default=2,
+                   help="pseudo-submissions whose drawn cases each mutant meets (default 2)")
+    u.add_argument("--jobs", type=int, default=1, help="mutants run at once (default 1)")
+    u.add_argument("--timeout", type=float, default=None,
+                   help="seconds per mutant (default: max(5, 10 x the solution's time))")
     return parser
+
+
+def _audit(args):
+    from .audit import audit
+    report = audit(args.lab, out=args.out, labs_dir=args.labs, draws=args.draws, jobs=args.jobs,
+                   questions=args.question, timeout=args.timeout)
+    for q in report.questions:
+        for s in q.unexplained:
+            log.warning("%s: %s keeps %g/%g", q.name, s["label"], s["score"], q.points)
+        for label in q.stale:
+            log.warning("%s: %s is listed as equivalent but does not survive", q.name, label)
+    if args.out:
+        log.info("report: %s", f"{args.out}/audit.md")
+    return 0 if report.passed else 1
 
 
 def _setup_logging(quiet):
@@ -61,6 +87,8 @@ def main(argv=None):
             paths = assign(args.lab, out=args.out, labs_dir=args.labs)
             log.info("student notebook: %s", paths["notebook"])
             return 0
+        if args.command == "audit":
+            return _audit(args)
         from .grade import grade
         report = grade(args.lab, args.submissions, out=args.out, jobs=args.jobs, timeout=args.timeout,
                        memory_mb=args.memory, gradescope=args.gradescope, force=args.force,

@@ -41,7 +41,8 @@ import numpy as np
 from .compare import Comparison, Scalar
 from .errors import AuthoringError
 
-__all__ = ["Case", "Draw", "Question", "Lab", "DEFAULT_PRELOAD", "NAME_PATTERN"]
+__all__ = ["Case", "Draw", "Question", "Lab", "DEFAULT_PRELOAD", "NAME_PATTERN", "CREDIT_RULES",
+           "score_cases"]
 
 NAME_PATTERN = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
 
@@ -54,6 +55,34 @@ DEFAULT_PRELOAD = (
     "numpy", "numpy.linalg", "numpy.fft", "numpy.random", "numpy.polynomial",
 )
 """Modules every sandbox imports before dropping privileges (the lab adds its own)."""
+
+CREDIT_RULES = ("share", "all")
+
+
+def score_cases(points, credit, passed, n):
+    """Points earned with ``passed`` of ``n`` cases right under ``credit`` (share or all).
+
+    One function, so grading, the self-check and the audit score alike.
+
+    Parameters
+    ----------
+    points : float
+        The question's points.
+    credit : {"share", "all"}
+        Equal share per case, or all the points only when every case passes.
+    passed, n : int
+        Cases passed, cases run.
+
+    Returns
+    -------
+    float
+        Rounded to 4 decimals; 0 when ``n`` is 0.
+    """
+    if n <= 0:
+        return 0.0
+    if credit == "all":
+        return float(points) if passed == n else 0.0
+    return round(float(points) * passed / n, 4)
 
 
 class Case:
@@ -146,7 +175,7 @@ class Question:
     function : str
         Name the student must define in the notebook.
     points : float
-        Credit for the question; each case carries an equal share.
+        Credit for the question, shared among its cases by ``credit``.
     reference : callable, dotted name or "master"
         Computes expected outputs: a trusted function (``ecool`` or lab code), its dotted
         name (``"ecool.thermostat.opening"``, imported after ``python_path`` is set), or
@@ -172,6 +201,13 @@ class Question:
         and one implicit case is used).
     params : tuple of str, optional
         Parameter names, for signature messages.
+    credit : {"share", "all"}
+        ``share``: each case carries an equal share of the points; ``all``: the points go
+        only to a function that passes every case (for a question where most cases are
+        right even for a wrong function, so a share would reward it).
+    equivalent : dict of str to str
+        Mutants of the master's solution that ``grader audit`` may let survive, by label
+        (``"const: 900.0 -> 901.0"``), each with the reason it computes the same answer.
     """
 
     name: str
@@ -187,6 +223,8 @@ class Question:
     stub: str = ""
     kind: str = "function"
     params: tuple = ()
+    credit: str = "share"
+    equivalent: dict = field(default_factory=dict)
 
     def __post_init__(self):
         where = f"question {self.name!r}"
@@ -198,6 +236,13 @@ class Question:
                 or not math.isfinite(self.points) or self.points <= 0:
             raise AuthoringError(f"{where}: points must be a number > 0; got {self.points!r}")
         self.points = float(self.points)
+        if self.credit not in CREDIT_RULES:
+            raise AuthoringError(f"{where}: credit must be 'share' or 'all'; got {self.credit!r}")
+        if not isinstance(self.equivalent, dict) or not all(
+                isinstance(k, str) and k and isinstance(v, str) and v.strip()
+                for k, v in self.equivalent.items()):
+            raise AuthoringError(f"{where}: equivalent must map each mutant label to a "
+                                 f"non-empty reason; got {self.equivalent!r}")
         if self.kind not in ("function", "variable"):
             raise AuthoringError(f"{where}: kind must be 'function' or 'variable'; got {self.kind!r}")
         if not isinstance(self.compare, Comparison):
@@ -224,6 +269,28 @@ class Question:
             if "." not in name or not all(NAME_PATTERN.match(p) for p in name.split(".")):
                 raise AuthoringError(f"{where}: forbid entries must be dotted names like "
                                      f"'ecool.thermostat.opening'; got {name!r}")
+
+    def score(self, passed, n):
+        """Return the points earned with ``passed`` of ``n`` cases right, by the credit rule.
+
+        Parameters
+        ----------
+        passed, n : int
+            Cases passed, cases run.
+
+        Returns
+        -------
+        float
+
+        Examples
+        --------
+        >>> Question("q1", function="f", points=3, reference=abs, public=[Case(1)]).score(2, 3)
+        2.0
+        >>> Question("q1", function="f", points=3, reference=abs, public=[Case(1)],
+        ...          credit="all").score(2, 3)
+        0.0
+        """
+        return score_cases(self.points, self.credit, passed, n)
 
 
 @dataclass

@@ -286,10 +286,12 @@ def _judge_question(question, answer, specs, forbidden_hits):
                              "args": plain(list(spec.args)), "kwargs": plain(spec.kwargs),
                              "expected": plain(spec.expected), "obtained": plain(obtained)})
     n = len(specs)
-    out["score"] = round(question.points * passed / n, 4) if n else 0.0
+    out["score"] = question.score(passed, n)
     out["status"] = "passed" if passed == n else ("partial" if passed else "failed")
     if passed < n:
-        out["reason"] = f"{passed} of {n} cases correct"
+        out["reason"] = f"{passed} of {n} cases correct" + (
+            " (this question gives its points only when every case is correct)"
+            if question.credit == "all" else "")
     return out
 
 

@@ -15,6 +15,7 @@ import pytest
 from ecool import thermostat
 from ecool.parameters import PlantParameters
 from grader.assign import assign
+from grader.audit import audit, audit_markdown, score_function
 from grader.labs import load_lab
 
 LAB = pathlib.Path(__file__).resolve().parents[1] / "labs" / "01_thermostat"
@@ -106,3 +107,29 @@ def test_handout_does_not_hold_the_hidden_analysis_numbers(tmp_path, exercises):
     names = {q["name"]: q for q in checks["questions"]}
     assert "ecool.thermostat.hysteresis_loop" in names["q4"]["forbid"]
     assert "ecool.thermostat.opening" in names["q1"]["forbid"]
+
+
+def test_q1_cases_catch_every_mutant_of_the_opening_law(loaded, master):
+    report = audit(loaded, questions=["q1"], namespace=master)
+    assert report.passed, audit_markdown(report)
+
+
+def test_a_band_1_k_too_wide_earns_nothing(loaded, master):
+    # right below, above and at mid-band, wrong at the edges: all-or-nothing gives it 0
+    wide = ("def opening(T, T_low, T_high, psi):\n"
+            "    return psi * np.clip((T - T_low + 0.5) / (T_high - T_low + 1.0), 0.0, 1.0)\n")
+    assert score_function(loaded, "q1", wide, namespace=master) == [0.0, 0.0]
+
+
+def test_a_swing_window_ending_at_1200_s_loses_more_than_half(loaded, master):
+    # below h = 0.4 K the window's maximum is at 1500 s, and most cases are there
+    short = ("def swing(h):\n    run = simulate(test1, params=P.replace(hysteresis=h))\n"
+             "    T_window = run['T_e_K'][run.window(900.0, 1200.0)]\n"
+             "    return float(T_window.max() - T_window.min())\n")
+    assert max(score_function(loaded, "q6", short, namespace=master)) <= 1.0
+
+
+@pytest.mark.slow
+def test_every_mutant_of_the_master_is_caught_or_listed_as_equivalent():
+    report = audit(str(LAB), jobs=2)
+    assert report.passed, audit_markdown(report)

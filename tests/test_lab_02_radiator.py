@@ -15,6 +15,7 @@ import pytest
 from scipy.optimize import brentq
 
 from ecool import radiator
+from grader.audit import audit, audit_markdown
 from grader.labs import load_lab
 
 matplotlib.use("Agg")
@@ -105,3 +106,14 @@ def test_q6_tolerance_separates_the_modelling_slips(master, exercises):
              "T_r as inlet": needed(T_c_in=ns["run"]["T_r_K"][ns["k"]])}
     for name, value in slips.items():
         assert abs(value / right - 1) > 30 * rtol, (name, value, right)
+
+
+def test_q1_and_q4_cases_catch_every_mutant(loaded, master):
+    report = audit(loaded, questions=["q1", "q4"], namespace=master)
+    assert report.passed, audit_markdown(report)
+
+
+@pytest.mark.slow
+def test_every_mutant_of_the_master_is_caught_or_listed_as_equivalent():
+    report = audit(str(LAB), jobs=2)
+    assert report.passed, audit_markdown(report)

@@ -10,6 +10,7 @@ import pytest
 from ecool.hydraulics import flow_force_coefficients, steady_drive
 from ecool.parameters import PlantParameters
 from grader.assign import assign
+from grader.audit import audit, audit_markdown
 from grader.forbidden import scan_cells
 from grader.labs import load_lab
 from grader.notebook import code_cells, read_notebook
@@ -93,3 +94,9 @@ def test_expected_scores_follow_from_the_points(loaded):
         scores = {k: v for k, v in expected[student].items() if k != "total"}
         assert all(v in (0, points[q]) for q, v in scores.items())
         assert expected[student]["total"] == sum(scores.values())
+
+
+@pytest.mark.slow
+def test_every_mutant_of_the_master_is_caught_or_listed_as_equivalent():
+    report = audit(str(LAB_DIR), jobs=2)
+    assert report.passed, audit_markdown(report)

@@ -19,6 +19,7 @@ from ecool.profiles import Profile, engine_test
 from ecool.results import SimulationResult
 from ecool.simulate import simulate
 from ecool.units import celsius_to_kelvin, rpm_to_rad_s
+from grader.audit import audit, audit_markdown, score_function
 from grader.labs import load_lab
 
 LAB_DIR = pathlib.Path(__file__).resolve().parents[1] / "labs" / "04_pid"
@@ -26,9 +27,14 @@ T_REF = celsius_to_kelvin(88.0)
 
 
 @pytest.fixture(scope="module")
-def master():
+def loaded():
+    return load_lab(str(LAB_DIR))
+
+
+@pytest.fixture(scope="module")
+def master(loaded):
     """Namespace of the master notebook's code, as the grader builds it."""
-    return load_lab(str(LAB_DIR)).master_namespace()
+    return loaded.master_namespace()
 
 
 @pytest.fixture(scope="module")
@@ -159,3 +165,23 @@ def test_the_lab_definition_loads_and_its_public_cases_have_references():
     ref = SimulationResult({"t_s": np.arange(5.0), "e_K": np.array([1.0, -2.0, 0.5, 0.0, 3.0])},
                            {}, {})
     assert ref.steady_state_error(1.0, 3.0) == pytest.approx((2.5 / 3, 2.0))
+
+
+def test_a_derivative_term_of_the_wrong_sign_earns_nothing(loaded, master):
+    # it kept 1.56 of 2 points when 7 of 9 cases saturated; a hidden case inside the limits
+    # has a 0.42 V derivative term, and the question is all or nothing
+    master_source = None
+    for cell in loaded.master["cells"]:
+        text = "".join(cell["source"])
+        if text.startswith("# QUESTION q6"):
+            master_source = text
+    wrong = master_source.replace("+ kd * (e - e_filt) / T_F", "- kd * (e - e_filt) / T_F")
+    assert wrong != master_source
+    assert score_function(loaded, "q6", wrong, namespace=master) == [0.0, 0.0]
+    assert score_function(loaded, "q6", master_source, namespace=master) == [2.0, 2.0]
+
+
+@pytest.mark.slow
+def test_every_mutant_of_the_master_is_caught_or_listed_as_equivalent():
+    report = audit(str(LAB_DIR), jobs=2)
+    assert report.passed, audit_markdown(report)

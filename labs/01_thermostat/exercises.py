@@ -121,6 +121,13 @@ LAB = Lab(
                     Case(360.4, 355.0, 370.0, 1.0)],
             draw=Draw(5, T=(345.0, 380.0), T_low=(350.0, 360.0), T_high=(362.0, 372.0),
                       psi=(0.5, 1.0)),
+            # All or nothing: eq. (2.3) has three pieces, and a function wrong on one of them
+            # (a band 1 K too wide, a clip at the wrong level) is right on the cases of the
+            # other two, which a share per case would pay for.
+            credit="all",
+            equivalent={"args: np.clip((T - T_low) / (T_high - T_low), 0.0, 1.0) -> "
+                        "np.clip(0.0, (T - T_low) / (T_high - T_low), 1.0)":
+                        "clip(0, x, 1) = min(max(0, x), 1) = clip(x, 0, 1) for every x"},
             hint="eq. (2.3): 0 up to T_low, psi (T - T_low)/(T_high - T_low) inside the band, "
                  "psi from T_high on; T is in kelvin, like the band",
             stub="return the opening phi [-] of eq. (2.3) at temperature T [K]"),
@@ -164,8 +171,33 @@ LAB = Lab(
             "q5", function="loop_width", points=2, reference=ref_loop_width,
             compare=Scalar(rtol=0.0, atol=0.02), params=("rate", "h"),
             public=[Case(0.02, 1.5, label="0.02 K/s, h = 1.5 K")],
-            hidden=[Case(0.005, 0.5), Case(0.1, 3.0)],
-            draw=Draw(2, rate=(0.005, 0.1), h=(0.0, 3.0)),
+            # Most cases ramp fast: at 1 s per sample a slow ramp moves less than the 0.02 K
+            # tolerance between samples, so it cannot tell a wrong interpolation from a right
+            # one. A sampling error cancels in the width when both crossings fall at the same
+            # phase between samples (2 h / rate an integer): the fast cases put them half a
+            # sample apart. All or nothing: a wrong method is right wherever its error cancels.
+            hidden=[Case(0.005, 0.5), Case(0.1, 3.0), Case(0.1, 1.525), Case(0.08, 1.02),
+                    Case(0.06, 1.995)],
+            draw=Draw(2, rate=(0.05, 0.1), h=(0.0, 3.0)), credit="all",
+            equivalent={
+                "args: triangle(75.0, 100.0, rate, 1.0) -> triangle(75.0, 100.0, 1.0, rate)":
+                    "the triangle depends on rate and dt only through their product",
+                **dict.fromkeys([f"const: {a} -> {b}" for a, b in (
+                    ("75.0", "76.0"), ("75.0", "74.0"), ("75.0", "-198.15"),
+                    ("100.0", "101.0"), ("100.0", "99.0"))],
+                    "a ramp that starts or turns a degree (or more) further from the band "
+                    "crosses it with the same settled lag: the width moves by under 0.02 K"),
+                "const: 2 -> 3": "inside the band the loop is a parallelogram: its width is "
+                                 "the same at psi/3 as at psi/2",
+                "compare: phi_seq >= half -> phi_seq > half":
+                    "no sample of the opening equals psi/2 exactly",
+                **dict.fromkeys(["arith: k - 1 -> k + 1", "arith: k - 1 -> k + 1 [2]",
+                                 "const: 1 -> 2", "const: 1 -> 0", "const: 1 -> 2 [2]",
+                                 "const: 1 -> 0 [2]"],
+                    "on a steady ramp the opening is linear in the samples inside the band, so "
+                    "the line through any two neighbouring samples (interpolated or "
+                    "extrapolated) crosses psi/2 at the same temperature"),
+            },
             hint="on triangle(75.0, 100.0, rate, 1.0) with tau = 30 s, find the engine "
                  "temperature where the opening first reaches psi/2 = 0.45 on the way up and "
                  "on the way down (interpolate linearly between the two samples around each "
@@ -176,8 +208,17 @@ LAB = Lab(
             "q6", function="swing", points=2, reference=ref_swing,
             compare=Scalar(rtol=0.0, atol=0.1), params=("h",),
             public=[Case(0.0, label="no hysteresis")],
-            hidden=[Case(1.5)],
-            draw=Draw(1, h=(0.25, 3.0)),
+            # Up to h = 0.6 K the window's maximum is at its end (1500 s), and below about
+            # 0.4 K a window ending at 1227 s misses it by more than the tolerance; from 0.7 K
+            # on both extremes sit in the first 200 s. Most cases are of the first kind, or a
+            # window cut short would still be right.
+            hidden=[Case(1.5), Case(0.15), Case(0.35)],
+            draw=Draw(1, h=(0.0, 0.35)),
+            equivalent=dict.fromkeys(
+                [f"const: {a} -> {b}" for a, b in (("900.0", "901.0"), ("900.0", "899.0"),
+                                                    ("1500.0", "1501.0"), ("1500.0", "1499.0"))],
+                "a window 1 s longer or shorter moves T_e's extremes by far less than the "
+                "0.1 K tolerance"),
             hint="simulate(engine_test(1), params=PlantParameters().replace(hysteresis=h)), "
                  "keep 900 s <= t <= 1500 s (run.window) and return max - min of "
                  "run['T_e_K'] [K]",

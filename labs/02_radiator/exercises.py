@@ -68,9 +68,13 @@ LAB = Lab(
             public=[Case(1.2, 3560.0, 0.8, 1010.0, label="air is the C_min stream"),
                     Case(0.3, 3560.0, 3.0, 1010.0, label="coolant is the C_min stream"),
                     Case(0.0, 3560.0, 0.0, 1010.0, label="both stagnant: C_r defined as 0")],
-            hidden=[Case(0.514, 2360.0, 0.0, 1010.0), Case(1.0, 1010.0, 1.0, 1010.0)],
+            hidden=[Case(0.514, 2360.0, 0.0, 1010.0), Case(1.0, 1010.0, 1.0, 1010.0),
+                    Case(2e-4, 3560.0, 1e-4, 1010.0)],     # C_max < 1 W/K: 'C_max > 1' fails
             draw=Draw(4, m_dot_c=(0.05, 2.0), cp_c=[2360.0, 3560.0], m_dot_a=(0.05, 4.0),
                       cp_a=(1005.0, 1010.0)),
+            # All or nothing: the special case (C_r = 0 when C_max = 0) is a few of the cases, so a share
+            # per case would pay most of the points to a function wrong there.
+            credit="all",
             hint="C = m_dot cp for each stream; C_min and C_max are the smaller and larger; "
                  "C_r = C_min / C_max (0 when C_max = 0); return the three as one array",
             stub="return np.array([C_min, C_max, C_r])"),
@@ -84,6 +88,16 @@ LAB = Lab(
                     Case(NTU_SHORT, CR_SHORT, label="arrays of NTU and C_r, element by element")],
             hidden=[Case(NTU_GRID, np.linspace(0.0, 1.0, NTU_GRID.size)), Case(NTU_GRID, 1.0)],
             draw=Draw(3, ntu=NTU_GRID, cr=(0.02, 1.0)),
+            # All or nothing: the special case (C_r = 0) is a few of the cases, so a share
+            # per case would pay most of the points to a function wrong there.
+            credit="all",
+            equivalent={
+                **dict.fromkeys(["compare: x > 0 -> x >= 0", "const: 0 -> -1", "const: 1.0 -> 1.1",
+                                 "const: 1.0 -> 2.0", "const: 1.0 -> 0.0", "const: 1.0 -> 274.15",
+                                 "const: 1.0 -> -272.15"],
+                                "the safe divisor stands in for x only where x = 0, where the "
+                                "second np.where discards the quotient: any value serves"),
+            },
             hint="eq. (2.6): 1 - exp[(1/C_r) NTU^0.22 (exp(-C_r NTU^0.78) - 1)]; where C_r = 0 "
                  "return 1 - exp(-NTU) (np.where, with a safe divisor so no 0/0 is evaluated); "
                  "np.broadcast_arrays gives ntu and cr a common shape",
@@ -97,6 +111,18 @@ LAB = Lab(
                     Case(NTU_GRID, 1.0, label="balanced streams, C_r = 1: NTU / (1 + NTU)")],
             hidden=[Case(NTU_GRID, 0.0), Case(NTU_GRID, np.linspace(0.0, 1.0, NTU_GRID.size))],
             draw=Draw(3, ntu=NTU_GRID, cr=(0.0, 0.95)),
+            # All or nothing: the special case (C_r = 1) is a few of the cases, so a share
+            # per case would pay most of the points to a function wrong there.
+            credit="all",
+            equivalent={
+                "args: np.isclose(d, 0.0, rtol=0.0, atol=1e-12) -> "
+                "np.isclose(0.0, d, rtol=0.0, atol=1e-12)":
+                    "with rtol = 0, isclose(a, b) is |a - b| <= atol, symmetric in a and b",
+                **dict.fromkeys([f"const: 1.0 -> {v} [2]" for v in ("1.1", "2.0", "0.0", "274.15",
+                                                                   "-272.15")],
+                                "the safe denominator stands in only where C_r = 1, where "
+                                "np.where takes NTU / (1 + NTU) instead"),
+            },
             hint="(1 - exp[-NTU (1 - C_r)]) / (1 - C_r exp[-NTU (1 - C_r)]) for C_r < 1; "
                  "NTU / (1 + NTU) where C_r = 1 (Incropera eq. 11.29a-b)",
             stub="return the counterflow effectiveness, an array of the broadcast shape"),
@@ -113,6 +139,12 @@ LAB = Lab(
             draw=Draw(4, UA=(50.0, 3000.0), m_dot_c=(0.2, 2.0), cp_c=[2360.0, 3560.0],
                       m_dot_a=(0.2, 4.0), cp_a=(1005.0, 1010.0), T_c_in=(350.0, 375.0),
                       T_a_in=(275.0, 315.0)),
+            equivalent={
+                "args: capacity_rates(m_dot_c, cp_c, m_dot_a, cp_a) -> "
+                "capacity_rates(cp_c, m_dot_c, m_dot_a, cp_a)": "C = m_dot cp is symmetric",
+                "args: capacity_rates(m_dot_c, cp_c, m_dot_a, cp_a) -> "
+                "capacity_rates(m_dot_c, cp_c, cp_a, m_dot_a)": "C = m_dot cp is symmetric",
+            },
             hint="NTU = UA / C_min; eps from eq. (2.6) with C_r; q = eps C_min (T_c_in - T_a_in); "
                  "then each stream's OWN capacity rate: T_c_out = T_c_in - q / (m_dot_c cp_c), "
                  "T_a_out = T_a_in + q / (m_dot_a cp_a)",
@@ -126,6 +158,20 @@ LAB = Lab(
                     Case(100.0, 1.22, label="thermostat fully open, fan slow")],
             hidden=[Case(489.0, 2.0), Case(20.0, 0.45)],
             draw=Draw(3, omega_fan=(20.0, 489.0), m_dot_c=(0.45, 2.0)),
+            equivalent={
+                "args: nusselt.reynolds_number(V, CORE['L_fin'], AIR['nu']) -> "
+                "nusselt.reynolds_number(CORE['L_fin'], V, AIR['nu'])": "Re = V L / nu",
+                "args: nusselt.heat_transfer_coefficient(Nu_a, AIR['k'], CORE['L_fin']) -> "
+                "nusselt.heat_transfer_coefficient(AIR['k'], Nu_a, CORE['L_fin'])": "h = Nu k / L",
+                "args: nusselt.heat_transfer_coefficient(Nu_c, COOLANT['k'], CORE['D_h']) -> "
+                "nusselt.heat_transfer_coefficient(COOLANT['k'], Nu_c, CORE['D_h'])": "h = Nu k / L",
+                "args: radiator.overall_ua(h_a, CORE['A_air'], h_c, CORE['A_coolant'], "
+                "eta_o=CORE['eta_o']) -> radiator.overall_ua(CORE['A_air'], h_a, h_c, "
+                "CORE['A_coolant'], eta_o=CORE['eta_o'])": "each film enters as the product h A",
+                "args: radiator.overall_ua(h_a, CORE['A_air'], h_c, CORE['A_coolant'], "
+                "eta_o=CORE['eta_o']) -> radiator.overall_ua(h_a, CORE['A_air'], "
+                "CORE['A_coolant'], h_c, eta_o=CORE['eta_o'])": "each film enters as the product h A",
+            },
             hint="V = P.k_fan_air * omega_fan; h = Nu k / L on each side (L_fin for the air, D_h "
                  "for the coolant); per-tube flow m_dot_c / N_tubes, Re_D = 4 m_t / (pi D_h mu); "
                  "(mu/mu_s)^0.14; 1/UA = 1/(eta_o h_a A_air) + 1/(h_c A_coolant)",
@@ -138,6 +184,14 @@ LAB = Lab(
             hidden=[Case(*test1_operating_point(), label="engine test 1 at t = 2500 s")],
             draw=Draw(2, Q_in=(4e3, 14e3), T_c_in=(360.0, 372.0), m_dot_c=(0.5, 1.5),
                       T_a_in=(283.0, 308.0)),
+            equivalent={
+                "args: radiator.capacity_rates(m_dot_c, COOLANT['cp'], m_a, AIR['cp']) -> "
+                "radiator.capacity_rates(COOLANT['cp'], m_dot_c, m_a, AIR['cp'])":
+                    "C = m_dot cp is symmetric",
+                "args: radiator.capacity_rates(m_dot_c, COOLANT['cp'], m_a, AIR['cp']) -> "
+                "radiator.capacity_rates(m_dot_c, COOLANT['cp'], AIR['cp'], m_a)":
+                    "C = m_dot cp is symmetric",
+            },
             hint="q(omega) = eps C_min (T_c_in - T_a_in) with UA = radiator_ua(omega, m_dot_c), "
                  "eq. (2.6) and the air flow rho_a A_face k_fan omega; brentq(lambda w: q(w) - Q_in, "
                  "1.0, OMEGA_FAN_MAX); the answer is in rad/s",

@@ -89,8 +89,16 @@ LAB = Lab(
                  compare=Curve(rtol=1e-3, atol=1e-9), params=("v_s", "t"),
                  forbid=["ecool.hydraulics.spool_acceleration"],
                  public=[Case(7.34, T_SPOOL, label="7.34 V step")],
-                 hidden=[Case(2.0, T_SPOOL), Case(10.0, T_SPOOL_SHORT)],
-                 draw=Draw(2, v_s=(1.0, 10.0), t=T_SPOOL),
+                 # Most cases are the first 50 ms, where the damping sets the response: the
+                 # flow-force damping b_ff is 0.15 % of b_val, and over the whole 0.5 s its
+                 # omission stays inside the tolerance.
+                 hidden=[Case(2.0, T_SPOOL), Case(10.0, T_SPOOL_SHORT), Case(4.0, T_SPOOL_SHORT)],
+                 draw=Draw(2, v_s=(1.0, 10.0), t=T_SPOOL_SHORT),
+                 equivalent={"drop: p.b_val + b_ff -> p.b_val":
+                             "b_ff is 0.15 % of the damping: leaving it out moves the step by "
+                             "0.04-0.12 % of its range, the size of the error the 0.1 % "
+                             "tolerance accepts from solve_ivp's default rtol; q3 checks b_ff "
+                             "to 1e-6"},
                  hint="integrate the state (i, x, x') from rest: di/dt from eq. (2.10), then "
                       "x'' from eq. (2.14) with F_s(i) of the *current* i(t), not of V/R; keep "
                       "the solver's atol far below the 0.1-0.5 mm travel (e.g. 1e-12 m)",
@@ -102,6 +110,24 @@ LAB = Lab(
                  public=[Case(7.34, label="7.34 V"), Case(4.3)],
                  hidden=[Case(0.0), Case(10.0)],
                  draw=Draw(3, v_f=(0.5, 10.0)),
+                 # All or nothing: the closed valve (0 V) is one input, so a share per case
+                 # would pay a function that is wrong there most of the points.
+                 credit="all",
+                 equivalent={
+                     **dict.fromkeys(["compare: x <= 0.0 -> x < 0.0", "const: 0.0 -> -1.0",
+                                      "const: 0.0 -> -273.15"],
+                                     "at x = 0 (0 V) the closed valve passes no flow, so the "
+                                     "root search finds omega = 0 as well"),
+                     **dict.fromkeys(["const: 1.0 -> 1.1", "const: 1.0 -> 2.0",
+                                      "const: 1.0 -> 274.15",
+                                      "compare: surplus(top) > 0.0 -> surplus(top) >= 0.0",
+                                      "const: 0.0 -> -1.0 [3]", "const: 0.0 -> -273.15 [3]",
+                                      "const: 2.0 -> 2.2", "const: 2.0 -> 3.0",
+                                      "const: 2.0 -> 275.15", "const: 2.0 -> -271.15"],
+                                     "the doubling loop only looks for a bracket: any start, "
+                                     "growth factor or stop that ends with surplus(top) <= 0 "
+                                     "(surplus is about 1e-4 m^3/s) brackets the same root"),
+                 },
                  hint="at steady state the torque balance (2.17) gives P_L = T_load(omega) / "
                       "(eta_hm D_m), and continuity (2.15) C_d w x sqrt((P_s - P_L)/rho) = "
                       "D_m omega + C_im P_L: one equation in omega, decreasing, root between 0 "

@@ -3,7 +3,9 @@
 Expected outputs are computed at grading time: q1 wraps
 ``ecool.results.SimulationResult.steady_state_error``; the other questions use the master
 notebook's solutions, which call ``ecool`` (operating point, linearisation, controllers,
-closed-loop simulation). Case inputs are synthetic signals or engine speeds and gains
+closed-loop simulation), except q6, whose solution writes the PID law out (so the mutation
+audit can reach each of its terms) and is checked against ``ecool.controllers.PID`` by the
+lab's tests. Case inputs are synthetic signals or engine speeds and gains
 drawn within ranges where every simulation takes well under a second.
 """
 
@@ -91,6 +93,9 @@ LAB = Lab(
                       "2279 +/- 50 s"),
         Question("q5", function="BIAS_V", points=1, kind="variable", reference="master",
                  compare=Scalar(rtol=0.0, atol=0.05),
+                 equivalent=dict.fromkeys(["const: 2348.0 -> 2349.0", "const: 2348.0 -> 2347.0"],
+                                          "1 rpm in 2348 moves the holding voltage by far less "
+                                          "than the 0.05 V tolerance"),
                  hint="at steady state bias + kp e = V_ss, where V_ss is the voltage that "
                       "holds the engine at T_ref + e: operating_point(rpm_to_rad_s(2348), "
                       "T_ref + 1.91).v_f (the nonlinear balance, not the linear model)"),
@@ -104,10 +109,31 @@ LAB = Lab(
                          Case(-30.0, -200.0, -30.0, 1.0, KP_A1, KI_A1, KD_A1, False,
                               label="saturated low without anti-windup: it keeps winding")],
                  hidden=[Case(-5.0, 2000.0, -5.0, 0.5, KP_A1, KI_A1, KD_A1, True),
-                         Case(-30.0, -200.0, -30.0, 1.0, KP_A1, KI_A1, KD_A1, True)],
+                         Case(-30.0, -200.0, -30.0, 1.0, KP_A1, KI_A1, KD_A1, True),
+                         # inside the limits with a large derivative term (0.42 V)
+                         Case(1.0, 200.0, -2.0, 1.0, KP_A1, KI_A1, KD_A1, True),
+                         # saturated with a small error of either sign: the hold must test
+                         # the sign of e itself (e > 0, e < 0), not a threshold near it
+                         Case(0.4, 1500.0, 0.1, 1.0, KP_A1, KI_A1, KD_A1, True),
+                         Case(-0.4, 1500.0, -0.1, 1.0, KP_A1, KI_A1, KD_A1, True),
+                         Case(-0.4, -200.0, -0.1, 1.0, KP_A1, KI_A1, KD_A1, True),
+                         Case(0.4, -200.0, 0.1, 1.0, KP_A1, KI_A1, KD_A1, True)],
                  draw=Draw(4, e=(-30.0, 30.0), integral=(-1500.0, 1500.0),
                            e_filt=(-30.0, 30.0), dt=(0.1, 2.0), kp=(0.1, 1.5),
                            ki=(0.001, 0.02), kd=(0.0, 1.0), anti_windup=[True, False]),
+                 # All or nothing: a case either saturates (and tests the hold) or not (and
+                 # tests the law), so a share per case pays a function wrong in one of them
+                 # (a derivative term of the wrong sign kept 1.56 of 2 points).
+                 credit="all",
+                 equivalent={
+                     **dict.fromkeys(["compare: u_raw > U_MAX -> u_raw >= U_MAX",
+                                      "compare: u_raw < U_MIN -> u_raw <= U_MIN"],
+                                     "differs only when u_raw is exactly 0 or 10 V, which no "
+                                     "real-valued case reaches"),
+                     **dict.fromkeys(["compare: e > 0 -> e >= 0", "compare: e < 0 -> e <= 0"],
+                                     "at e = 0 holding the integral and adding e dt = 0 to "
+                                     "it give the same integral"),
+                 },
                  hint="u_raw = kp e + ki I + kd (e - e_filt) / T_F from the states at the "
                       "start of the step; u = u_raw clipped to [0, 10] V; with anti-windup "
                       "hold I only when u_raw is beyond a limit and e pushes it further out "
@@ -116,6 +142,9 @@ LAB = Lab(
                  stub="return np.array([u, integral_new, e_filt_new])"),
         Question("q7", function="tuning_metrics", points=2, reference="master",
                  compare=Array(rtol=2e-3, atol=1e-3), params=("kp", "ki", "kd"),
+                 equivalent=dict.fromkeys(["const: 1000.0 -> 1001.0", "const: 1000.0 -> 999.0"],
+                                          "a kW-to-W factor 0.1 % off stays inside the 0.2 % "
+                                          "tolerance"),
                  public=[Case(KP_A1, KI_A1, KD_A1, label="Table A.1 gains")],
                  draw=Draw(2, kp=(0.3, 1.5), ki=(0.002, 0.03), kd=(0.0, 1.0)),
                  hint="simulate(engine_test(1), PID(kp, ki, kd)) with the default options, "
