@@ -47,7 +47,8 @@ def public_checks(loaded):
         specs = build_cases(q, loaded.references[q.name], seed=0, position=i, public_only=True)
         questions.append({
             "name": q.name, "function": q.function, "kind": q.kind, "points": q.points,
-            "params": list(q.params), "hint": q.hint,
+            "params": list(q.params), "hint": q.hint, "credit": q.credit,
+            "no_public": q.no_public,
             "compare": {"kind": q.compare.kind, "rtol": q.compare.rtol, "atol": q.compare.atol},
             "forbid": list(loaded.forbid[q.name]),
             "cases": [{"args": [encode_value(a) for a in s.args],

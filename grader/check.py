@@ -20,8 +20,10 @@ from pathlib import Path
 
 from .compare import Array, Curve, Exact, Scalar, Verdict
 from .errors import GraderError
+from .exercise import score_cases
 from .feedback import plain, question_text
 from .protocol import decode_value
+from .watch import CallWatch, named_in_cells
 
 __all__ = ["check", "CheckReport", "load_checks"]
 
@@ -85,8 +87,7 @@ class CheckReport:
 
     def __repr__(self):
         parts = [question_text(q, hint=self.hints.get(q["name"], "")) for q in self.questions]
-        tail = "all public cases pass" if self.passed else "some public cases fail"
-        return "\n".join(parts + [f"-> {tail} (the grade also uses hidden cases)"])
+        return "\n".join(parts + [f"-> {_verdict(self.questions)}"])
 
     def _repr_html_(self):
         import html
@@ -95,6 +96,37 @@ class CheckReport:
             data = base64.b64encode(png).decode("ascii")
             body += f'<p>{html.escape(name)}: expected vs obtained</p><img src="data:image/png;base64,{data}"/>'
         return body
+
+
+def _names(questions):
+    return ", ".join(q["name"] for q in questions)
+
+
+def _verdict(questions):
+    """The last line of a self-check: what passed, what will score 0, what was not checked."""
+    forbidden = [q for q in questions if q["status"] == "forbidden"]
+    unchecked = [q for q in questions if q["status"] == "unchecked"]
+    checked = [q for q in questions if q not in forbidden and q not in unchecked]
+    parts = []
+    if checked:
+        failing = [q for q in checked if q["score"] < q["points"]]
+        parts.append(f"public cases fail in {_names(failing)}" if failing
+                     else f"all public cases pass in {_names(checked)}")
+    if forbidden:
+        parts.append(f"{_names(forbidden)} use{'s' * (len(forbidden) == 1)} a forbidden "
+                     "function and will score 0")
+    if unchecked:
+        parts.append(f"{_names(unchecked)} ha{'s' if len(unchecked) == 1 else 've'} no public "
+                     "case and will be checked only when graded")
+    return "; ".join(parts) + " (the grade also uses hidden cases)"
+
+
+def _forbidden_reason(q, called, named):
+    if called:
+        return (f"{q['function']} calls {', '.join(called)}, which {q['name']} forbids: "
+                "it will score 0")
+    return (f"a cell you ran names {', '.join(named)}, which {q['name']} forbids: if that "
+            "cell is in the notebook you submit, it will score 0")
 
 
 def _obtained(value):
@@ -127,12 +159,18 @@ def _check_one(q, ns):
     if q["kind"] == "function" and not callable(target):
         out.update(status="missing", reason=f"{q['function']!r} is a {type(target).__name__}, not a function")
         return out, []
+    forbid = q.get("forbid", [])
+    named = named_in_cells(ns, forbid)
     if not q["cases"]:
-        out.update(status="unchecked", reason="defined; no public case, so it is checked only "
-                   "when graded (its expected value is not in the handout)")
+        if named:
+            out.update(status="forbidden", reason=_forbidden_reason(q, [], named))
+            return out, []
+        why = q.get("no_public") or "its expected value is not in the handout"
+        out.update(status="unchecked", reason=f"defined; no public case, so it is checked only "
+                   f"when graded ({why})")
         return out, []
     cmp = KINDS[q["compare"]["kind"]](rtol=q["compare"]["rtol"], atol=q["compare"]["atol"])
-    passed, curves = 0, []
+    passed, curves, watch = 0, [], CallWatch(forbid)
     for i, case in enumerate(q["cases"]):
         args = [decode_value(a) for a in case["args"]]
         kwargs = {k: decode_value(v) for k, v in case["kwargs"]}
@@ -143,7 +181,9 @@ def _check_one(q, ns):
             verdict = cmp.compare(expected, obtained)
         else:
             try:
-                obtained = _obtained(target(*args, **kwargs))
+                with watch:
+                    answer = target(*args, **kwargs)
+                obtained = _obtained(answer)
                 verdict = cmp.compare(expected, obtained)
             except Exception as exc:
                 sig = _signature_message(target, q, len(args) + len(kwargs)) if isinstance(exc, TypeError) else None
@@ -155,12 +195,15 @@ def _check_one(q, ns):
         out["cases"].append({"name": f"public {i + 1}", "group": "public", "label": case.get("label"),
                              "passed": verdict.passed, "kind": verdict.kind, "message": verdict.message,
                              "args": plain(args), "kwargs": plain(kwargs), "expected": plain(expected),
-                             "obtained": plain(obtained)})
+                             "obtained": plain(obtained), "tolerance": cmp.describe()})
     n = len(q["cases"])
-    out["score"] = round(q["points"] * passed / n, 4) if n else 0.0
+    out["score"] = score_cases(q["points"], q.get("credit", "share"), passed, n)
     out["status"] = "passed" if passed == n else "failed"
     out["reason"] = f"{passed} of {n} public cases correct"
+    if watch.called or named:
+        out.update(status="forbidden", score=0.0, reason=_forbidden_reason(q, watch.called, named))
     return out, curves
+
 
 
 def _plot(curves):

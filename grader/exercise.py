@@ -208,6 +208,9 @@ class Question:
     equivalent : dict of str to str
         Mutants of the master's solution that ``grader audit`` may let survive, by label
         (``"const: 900.0 -> 901.0"``), each with the reason it computes the same answer.
+    no_public : str
+        Why a function question has no public case (required then; the self-check shows it).
+        A variable has none by design: its only case would print the answer in the handout.
     """
 
     name: str
@@ -225,6 +228,7 @@ class Question:
     params: tuple = ()
     credit: str = "share"
     equivalent: dict = field(default_factory=dict)
+    no_public: str = ""
 
     def __post_init__(self):
         where = f"question {self.name!r}"
@@ -260,10 +264,14 @@ class Question:
             raise AuthoringError(f"{where}: draw must be a Draw or None")
         if self.kind == "function" and not (self.public or self.hidden or self.draw):
             raise AuthoringError(f"{where}: declare at least one case")
+        if self.kind == "function" and not self.public and not str(self.no_public).strip():
+            raise AuthoringError(f"{where}: no public case, so the self-check cannot check it; "
+                                 "add one, or say why with no_public='...'")
         if self.kind == "variable":
             # One case, and a hidden one: a public case would print the expected value in
             # the handout's self-check file, which would give the answer away.
             self.public, self.hidden, self.draw = [], [Case()], None
+            self.no_public = self.no_public or "its value would give the answer away"
         self.forbid = [str(f) for f in self.forbid]
         for name in self.forbid:
             if "." not in name or not all(NAME_PATTERN.match(p) for p in name.split(".")):

@@ -89,6 +89,8 @@ def _case_lines(case):
     if case["kind"] not in ("error", "signature"):
         lines.append(f"      expected: {_short(case.get('expected'))}")
         lines.append(f"      obtained: {_short(case.get('obtained'))}")
+        if case.get("tolerance"):
+            lines.append(f"      tolerance: {case['tolerance']}")
     return lines
 
 

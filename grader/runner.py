@@ -284,7 +284,8 @@ def _judge_question(question, answer, specs, forbidden_hits):
         out["cases"].append({"name": spec.name, "group": spec.group, "label": spec.label,
                              "passed": verdict.passed, "kind": verdict.kind, "message": verdict.message,
                              "args": plain(list(spec.args)), "kwargs": plain(spec.kwargs),
-                             "expected": plain(spec.expected), "obtained": plain(obtained)})
+                             "expected": plain(spec.expected), "obtained": plain(obtained),
+                             "tolerance": question.compare.describe() if spec.group == "public" else None})
     n = len(specs)
     out["score"] = question.score(passed, n)
     out["status"] = "passed" if passed == n else ("partial" if passed else "failed")

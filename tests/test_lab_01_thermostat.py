@@ -14,6 +14,7 @@ import pytest
 
 from ecool import thermostat
 from ecool.parameters import PlantParameters
+from grader import check
 from grader.assign import assign
 from grader.audit import audit, audit_markdown, score_function
 from grader.labs import load_lab
@@ -98,8 +99,13 @@ def test_swing_doubles_with_the_default_hysteresis(master, exercises):
     assert s15 - s0 > 10 * 0.1                         # far outside the q6 tolerance
 
 
-def test_handout_does_not_hold_the_hidden_analysis_numbers(tmp_path, exercises):
-    paths = assign(str(LAB), out=tmp_path)
+@pytest.fixture(scope="module")
+def handout(tmp_path_factory):
+    return assign(str(LAB), out=tmp_path_factory.mktemp("handout"))
+
+
+def test_handout_does_not_hold_the_hidden_analysis_numbers(handout, exercises):
+    paths = handout
     checks = json.loads(paths["checks"].read_text())
     text = paths["checks"].read_text() + paths["notebook"].read_text()
     assert f"{exercises.ref_swing(1.5):.4f}"[:6] not in text
@@ -133,3 +139,10 @@ def test_a_swing_window_ending_at_1200_s_loses_more_than_half(loaded, master):
 def test_every_mutant_of_the_master_is_caught_or_listed_as_equivalent():
     report = audit(str(LAB), jobs=2)
     assert report.passed, audit_markdown(report)
+
+
+def test_self_check_scores_q1_all_or_nothing_as_grading_does(handout):
+    checks = handout["checks"]
+    closed_late = {"opening": lambda T, T_low, T_high, psi: 0.0 if T < T_low + 10 else psi}
+    text = repr(check("q1", namespace=closed_late, checks=str(checks)))
+    assert text.startswith("q1 (opening): 0/2 - 2 of 3 public cases correct")
