@@ -21,13 +21,32 @@ from .labs import load_lab
 from .notebook import code_cell, student_cells, question_of_cell, cell_source, markdown_cell
 from .protocol import encode_value
 
-__all__ = ["assign", "public_checks", "CHECKS_SUFFIX"]
+__all__ = ["assign", "public_checks", "lab_identity", "CHECKS_SUFFIX", "IDENTITY_KEY"]
 
 log = logging.getLogger(__name__)
 CHECKS_SUFFIX = ".checks.json"
+IDENTITY_KEY = "grader"
 SETUP = ('# Self-check: run your functions on the public cases (grading also uses hidden ones).\n'
          'GRADER_LAB = "{name}"\n'
          "from grader import check")
+
+
+def lab_identity(loaded):
+    """Return the handout's identity, kept in its metadata under :data:`IDENTITY_KEY`.
+
+    ``grader grade`` refuses a notebook of another lab by it (status ``wrong_lab``) and
+    notes a notebook handed out with another version of this lab.
+
+    Parameters
+    ----------
+    loaded : grader.labs.LoadedLab
+
+    Returns
+    -------
+    dict
+        ``{"lab": name, "version": version}``.
+    """
+    return {"lab": loaded.lab.name, "version": loaded.version}
 
 
 def public_checks(loaded):
@@ -75,7 +94,7 @@ def _student_notebook(loaded):
     nb["cells"] = out
     meta = nb.setdefault("metadata", {})
     meta.pop("grader_private", None)
-    meta["grader"] = {"lab": lab.name, "version": loaded.version}
+    meta[IDENTITY_KEY] = lab_identity(loaded)
     if nb.get("nbformat_minor", 0) >= 5:
         for i, cell in enumerate(nb["cells"]):
             cell.setdefault("id", f"grader-{i}")

@@ -140,6 +140,9 @@ def student_markdown(result, lab):
     if result["status"] == "error":
         lines += ["", f"This submission could not be graded: {result['message']}"]
         return "\n".join(lines) + "\n"
+    if result["status"] == "wrong_lab":
+        lines += ["", f"This submission was not graded: {result['message']}"]
+        return "\n".join(lines) + "\n"
     if result.get("message"):
         lines += ["", f"Notes: {result['message']}"]
     hints = {q.name: q.hint for q in lab.questions}

@@ -157,7 +157,7 @@ def _run(todo, done, loaded, settings, jobs, progress):
             for fut in as_completed([pool.submit(work, item) for item in todo]):
                 student, result = fut.result()
                 done[student] = result
-                if result["status"] == "error":
+                if result["status"] in ("error", "wrong_lab"):
                     log.warning("%s: %s", student, result["message"])
                 if bar is not None:
                     bar.update(1)

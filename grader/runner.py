@@ -15,6 +15,7 @@ import logging
 import time
 from dataclasses import dataclass, field
 
+from .assign import IDENTITY_KEY
 from .cases import build_cases, submission_seed
 from .compare import Verdict
 from .errors import ProtocolError, SandboxError, SubmissionError
@@ -307,6 +308,24 @@ def _summary(run, questions):
     return ("timeout" if timed_out else "graded"), "; ".join(notes)
 
 
+def _identity(nb, loaded):
+    """Return (refusal, note) from the lab identity ``grader assign`` wrote in the metadata.
+
+    A notebook of another lab is refused (its functions would be judged against the wrong
+    questions); one without the identity (an older handout) is graded, with a note. The
+    version is not compared: it changes with every edit of the lab's files.
+    """
+    meta = nb.get("metadata")
+    ident = meta.get(IDENTITY_KEY) if isinstance(meta, dict) else None
+    name = loaded.lab.name
+    if not (isinstance(ident, dict) and isinstance(ident.get("lab"), str)):
+        return None, f"the notebook does not say which lab it is for (an older handout?): graded as lab {name!r}"
+    if ident["lab"] != name:
+        return (f"this notebook is the handout of lab {ident['lab'][:80]!r}, not of lab {name!r}: "
+                f"grade it with lab {ident['lab'][:80]!r} (nothing was run)"), None
+    return None, None
+
+
 def grade_submission(submission, loaded, server, settings):
     """Grade one submission; return its result dict (never raises for bad submissions).
 
@@ -320,7 +339,7 @@ def grade_submission(submission, loaded, server, settings):
     Returns
     -------
     dict
-        ``student``, ``status`` (graded/error/timeout), ``message``, ``score``, ``max_score``,
+        ``student``, ``status`` (graded/error/timeout/wrong_lab), ``message``, ``score``, ``max_score``,
         ``seed``, ``questions`` (per case detail, hidden ones included: instructor only),
         ``cells`` (errors per cell), ``protections``.
     """
@@ -345,6 +364,10 @@ def _grade(submission, loaded, server, settings):
     except SubmissionError as exc:
         result["message"] = str(exc)
         return result
+    identity, note = _identity(nb, loaded)
+    if identity is not None:
+        result.update(status="wrong_lab", message=identity)
+        return result
     cells = code_cells(nb)
     seed = submission_seed(loaded.salt, submission.student, submission.sha256)
     result["seed"] = seed
@@ -366,6 +389,8 @@ def _grade(submission, loaded, server, settings):
     result["questions"] = questions
     result["score"] = round(sum(q["score"] for q in questions), 4)
     result["status"], result["message"] = _summary(run, questions)
+    if note:
+        result["message"] = "; ".join(m for m in (note, result["message"]) if m)
     result["cells"] = {str(i): e for i, e in sorted(run.cell_errors.items())}
     result["skipped_cells"] = {str(i): k for i, k in sorted(run.skip.items())}
     result["protections"] = run.protections

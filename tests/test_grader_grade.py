@@ -212,3 +212,35 @@ def test_sigkill_midway_then_rerun_gives_the_same_gradebook(tmp_path):
     rerun = _cli("-q", "grade", LAB_DIR, subs, "--out", tmp_path / "killed", "--timeout", "1", "--memory", "256")
     assert rerun.wait(timeout=300) == 0
     assert (tmp_path / "killed" / "gradebook.csv").read_text() == (tmp_path / "ref" / "gradebook.csv").read_text()
+
+
+def _with_identity(path, identity):
+    nb = json.loads(_honest(path).read_text())
+    if identity is not None:
+        nb["metadata"]["grader"] = identity
+    path.write_text(json.dumps(nb))
+
+
+def test_a_notebook_of_another_lab_is_refused_by_name_and_the_others_graded(tmp_path):
+    subs = tmp_path / "subs"
+    subs.mkdir()
+    _with_identity(subs / "amy.ipynb", {"lab": "pid", "version": "7c1bd8a00ba53c46"})
+    _with_identity(subs / "ben.ipynb", {"lab": "example", "version": "0" * 16})
+    _with_identity(subs / "cat.ipynb", None)
+    report = grade(str(LAB_DIR), [str(subs)], out=tmp_path / "out", progress=False)
+    got = {r["student"]: r for r in report.results}
+    amy = got["amy"]
+    assert amy["status"] == "wrong_lab" and amy["score"] == 0 and amy["questions"] == []
+    assert amy["message"] == ("this notebook is the handout of lab 'pid', not of lab 'example': "
+                              "grade it with lab 'pid' (nothing was run)")
+    feedback = (tmp_path / "out" / "feedback" / "amy.md").read_text()
+    assert "not graded: this notebook is the handout of lab 'pid'" in feedback
+    assert "forbid" not in feedback.lower() and "forbid" not in json.dumps(amy).lower()
+    # the same lab under another version is graded as usual; no identity is graded with a note
+    assert got["ben"]["score"] == sum(FULL.values()) and got["ben"]["message"] == ""
+    assert got["cat"]["score"] == sum(FULL.values())
+    assert got["cat"]["message"].startswith("the notebook does not say which lab it is for "
+                                            "(an older handout?): graded as lab 'example'")
+    rows = {row["student"]: row for row in csv.DictReader(io.StringIO(
+        (tmp_path / "out" / "gradebook.csv").read_text()))}
+    assert rows["amy"]["status"] == "wrong_lab"
