@@ -32,19 +32,10 @@ SETUP = ('# Self-check: run your functions on the public cases (grading also use
 
 
 def lab_identity(loaded):
-    """Return the handout's identity, kept in its metadata under :data:`IDENTITY_KEY`.
+    """Return ``{"lab": name, "version": version}`` of ``loaded`` (a LoadedLab) for the metadata.
 
-    ``grader grade`` refuses a notebook of another lab by it (status ``wrong_lab``) and
-    notes a notebook handed out with another version of this lab.
-
-    Parameters
-    ----------
-    loaded : grader.labs.LoadedLab
-
-    Returns
-    -------
-    dict
-        ``{"lab": name, "version": version}``.
+    The handout keeps it under :data:`IDENTITY_KEY`; ``grader grade`` refuses a notebook
+    whose lab name is another's (status ``wrong_lab``).
     """
     return {"lab": loaded.lab.name, "version": loaded.version}
 
