@@ -17,7 +17,7 @@ from pathlib import Path
 
 from .cases import build_cases
 from .exports import atomic_write, dumps
-from .labs import load_lab
+from .labs import check_draws, load_lab
 from .notebook import code_cell, student_cells, question_of_cell, cell_source, markdown_cell
 from .protocol import encode_value
 
@@ -114,6 +114,7 @@ def assign(lab, *, out, labs_dir=None):
     LabNotFoundError, AuthoringError
     """
     loaded = load_lab(lab, labs_dir=labs_dir)
+    check_draws(loaded)
     out = Path(out)
     student, autograder = out / "student", out / "autograder"
     student.mkdir(parents=True, exist_ok=True)

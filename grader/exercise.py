@@ -42,7 +42,7 @@ from .compare import Comparison, Scalar
 from .errors import AuthoringError
 
 __all__ = ["Case", "Draw", "Question", "Lab", "DEFAULT_PRELOAD", "NAME_PATTERN", "CREDIT_RULES",
-           "score_cases"]
+           "score_cases", "check_draw_names"]
 
 NAME_PATTERN = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
 
@@ -262,6 +262,8 @@ class Question:
                     raise AuthoringError(f"{where}: {group}[{i}] must be a Case; got {case!r}")
         if self.draw is not None and not isinstance(self.draw, Draw):
             raise AuthoringError(f"{where}: draw must be a Draw or None")
+        if self.draw is not None and self.params:
+            check_draw_names(where, self.draw, self.params)
         if self.kind == "function" and not (self.public or self.hidden or self.draw):
             raise AuthoringError(f"{where}: declare at least one case")
         if self.kind == "function" and not self.public and not str(self.no_public).strip():
@@ -365,6 +367,29 @@ class Lab:
             if q.name == name:
                 return q
         raise KeyError(f"no question {name!r}; valid: {[q.name for q in self.questions]}")
+
+
+def check_draw_names(where, draw, params):
+    """Refuse a Draw whose names are not the first parameters, in order (values go by position).
+
+    Parameters
+    ----------
+    where : str
+        ``question 'q1'``, for the message.
+    draw : Draw
+    params : sequence of str
+        The function's parameter names.
+
+    Raises
+    ------
+    AuthoringError
+        Naming both lists and the fix.
+    """
+    names, params = list(draw.params), list(params)
+    if names != params[:len(names)]:
+        raise AuthoringError(f"{where}: Draw names ({', '.join(names)}) are not the function's "
+                             f"parameters in order ({', '.join(params)}): rename them; drawn "
+                             "values are passed by position")
 
 
 def rng_for(seed):

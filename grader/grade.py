@@ -19,6 +19,7 @@ import logging
 from concurrent.futures import ThreadPoolExecutor, as_completed
 from pathlib import Path
 
+from .errors import AuthoringError
 from .exports import atomic_write, dumps, gradebook_csv, gradescope_results, safe_name
 from .feedback import student_markdown
 from .forkserver import ForkServer
@@ -145,6 +146,13 @@ def grade(lab, submissions, *, out, jobs=1, timeout=20.0, memory_mb=512, gradesc
 
 def _run(todo, done, loaded, settings, jobs, progress):
     server = ForkServer(preload=loaded.preload, python_path=loaded.python_path)
+    failed = {m: why for m, why in server.preload_failed.items() if m in loaded.lab.preload}
+    if failed:
+        server.close()
+        name, why = next(iter(failed.items()))
+        raise AuthoringError(f"lab {loaded.lab.name!r}: preload module {name!r} does not import in "
+                             f"the sandbox ({str(why)[:200]}): fix it in Lab(preload=...) "
+                             "before grading")
     bar = _progress(len(todo), progress)
     try:
         def work(item):

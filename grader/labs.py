@@ -18,12 +18,13 @@ import sys
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from .cases import build_cases, submission_seed
 from .errors import AuthoringError, LabNotFoundError, SubmissionError
-from .exercise import DEFAULT_PRELOAD, Lab
+from .exercise import DEFAULT_PRELOAD, Lab, check_draw_names
 from .notebook import cell_source, code_cells, question_of_cell, read_notebook
 
 __all__ = ["LoadedLab", "find_lab", "load_lab", "source_files", "resolve_dotted", "signature_params",
-           "DEFINITION_FILE"]
+           "check_draws", "DEFINITION_FILE"]
 
 log = logging.getLogger(__name__)
 DEFINITION_FILE = "exercises.py"
@@ -211,6 +212,7 @@ def load_lab(name, *, labs_dir=None):
     except SubmissionError as exc:
         raise AuthoringError(str(exc)) from None
     _check_master_questions(lab, master, master_path.name)
+    _check_preload(lab, def_path.name)
     digest = hashlib.sha256(def_path.read_bytes() + b"\0" + master_path.read_bytes()).hexdigest()
     salt = str(lab.seed) if lab.seed is not None else digest
     preload = tuple(dict.fromkeys(list(DEFAULT_PRELOAD) + list(lab.preload)))
@@ -238,6 +240,7 @@ def load_lab(name, *, labs_dir=None):
                 raise AuthoringError(f"{def_path}: question {q.name!r}: reference {q.reference!r} "
                                      "cannot be imported")
         loaded.references[q.name] = ref
+        _check_question(q, ref, def_path.name)
         forbid = set(q.forbid)
         qual = _qualified(ref) if q.reference != "master" else None
         if qual and any(qual == m or qual.startswith(m + ".") for m in preload):
@@ -250,6 +253,69 @@ def load_lab(name, *, labs_dir=None):
     hide.update(_repositories(hide))
     loaded.hide = tuple(sorted(hide))
     return loaded
+
+
+def _check_preload(lab, where):
+    """Every module the lab adds to the preload list must exist (the sandbox imports them)."""
+    for name in lab.preload:
+        try:
+            found = importlib.util.find_spec(name) is not None
+            why = "no such module"
+        except (ImportError, ValueError) as exc:
+            found, why = False, f"{type(exc).__name__}: {exc}"
+        if not found:
+            raise AuthoringError(f"{where}: preload module {name!r} cannot be imported ({why}): "
+                                 "install it, or fix or remove it in Lab(preload=...)")
+
+
+def _check_question(q, ref, where):
+    """A question's forbidden names resolve, and its Draw names are its parameters."""
+    for dotted in q.forbid:
+        if resolve_dotted(dotted) is None:
+            raise AuthoringError(f"{where}: question {q.name!r}: forbid entry {dotted!r} does not "
+                                 "resolve to a module attribute: fix its spelling (nothing would "
+                                 "be forbidden)")
+    if q.draw is not None and not q.params and not _variadic(ref):
+        params = signature_params(ref)
+        if params:
+            check_draw_names(f"{where}: question {q.name!r}", q.draw, params)
+
+
+def _variadic(func):
+    try:
+        kinds = [p.kind for p in inspect.signature(func).parameters.values()]
+    except (TypeError, ValueError):
+        return True
+    return inspect.Parameter.VAR_POSITIONAL in kinds or inspect.Parameter.VAR_KEYWORD in kinds
+
+
+def check_draws(loaded, submissions=3):
+    """Compute the expected outputs of a few test submissions' cases, drawn ones included.
+
+    ``grader assign`` calls it, so a reference that raises on a drawn case stops the
+    handout instead of a grading run after it is out.
+
+    Parameters
+    ----------
+    loaded : LoadedLab
+    submissions : int
+        Test submissions whose drawn cases are tried.
+
+    Raises
+    ------
+    AuthoringError
+        Naming the question and the case, with the fix.
+    """
+    for k in range(submissions):
+        seed = submission_seed(loaded.salt, f"assign check {k}", "")
+        for position, q in enumerate(loaded.lab.questions):
+            if q.draw is None and k:
+                continue
+            try:
+                build_cases(q, loaded.references[q.name], seed=seed, position=position)
+            except AuthoringError as exc:
+                raise AuthoringError(f"{exc} (on test submission {k + 1} at assign: narrow the "
+                                     "Draw ranges or fix the reference)") from None
 
 
 def _sibling_labs(folder):
