@@ -34,6 +34,8 @@ def build_parser():
                    help="seconds per notebook cell and per question (default 20)")
     g.add_argument("--memory", type=int, default=512,
                    help="MiB per submission beyond the preloaded modules (default 512)")
+    g.add_argument("--budget", type=float, default=300.0,
+                   help="seconds one whole submission may take, restarts included (default 300)")
     g.add_argument("--gradescope", action="store_true", help="also write Gradescope results.json")
     g.add_argument("--force", action="store_true", help="regrade submissions already graded")
     u = sub.add_parser("audit", help="mutation-test the lab's cases: which wrong solutions keep "
@@ -91,7 +93,8 @@ def main(argv=None):
             return _audit(args)
         from .grade import grade
         report = grade(args.lab, args.submissions, out=args.out, jobs=args.jobs, timeout=args.timeout,
-                       memory_mb=args.memory, gradescope=args.gradescope, force=args.force,
+                       memory_mb=args.memory, budget=args.budget, gradescope=args.gradescope,
+                       force=args.force,
                        labs_dir=args.labs, progress=not args.quiet)
     except GraderError as exc:
         log.error("%s", exc)

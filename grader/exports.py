@@ -63,7 +63,7 @@ def safe_name(student):
 
 
 def _num(x):
-    return f"{x:g}"
+    return "" if x is None else f"{x:g}"   # None: ungradable, no score (not a zero)
 
 
 def gradebook_csv(results, lab):

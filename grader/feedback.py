@@ -36,6 +36,7 @@ KIND_TEXT = {
     "ok": "passed", "wrong_value": "wrong value", "wrong_type": "wrong type",
     "wrong_shape": "wrong shape", "not_finite": "NaN or infinite value", "error": "raised an error",
     "signature": "wrong signature", "protocol": "answer rejected", "forbidden": "forbidden reference",
+    "memory": "used too much memory",
 }
 
 
@@ -135,8 +136,11 @@ def student_markdown(result, lab):
     str
     """
     title = lab.title or lab.name
-    lines = [f"# Feedback: {title}", "", f"Student: {result['student']}",
-             f"Score: {_num(result['score'])} / {_num(result['max_score'])}"]
+    lines = [f"# Feedback: {title}", "", f"Student: {result['student']}"]
+    if result["status"] == "ungradable":
+        lines += ["", f"Not graded yet: {result['message']}."]
+        return "\n".join(lines) + "\n"
+    lines.append(f"Score: {_num(result['score'])} / {_num(result['max_score'])}")
     if result["status"] == "error":
         lines += ["", f"This submission could not be graded: {result['message']}"]
         return "\n".join(lines) + "\n"

@@ -57,7 +57,7 @@ def _reusable(path, sub, loaded, settings):
     except (OSError, ValueError):
         return None
     same = (old.get("sha256") == sub.sha256 and old.get("lab_version") == loaded.version
-            and old.get("settings") == {"timeout": settings.timeout, "memory_mb": settings.memory_mb}
+            and old.get("settings") == settings.record()
             and old.get("student") == sub.student)
     return old if same else None
 
@@ -70,8 +70,8 @@ def _progress(total, enabled):
     return tqdm(total=total, desc="grading", unit="nb", disable=not enabled or None, leave=False)
 
 
-def grade(lab, submissions, *, out, jobs=1, timeout=20.0, memory_mb=512, gradescope=False,
-          force=False, labs_dir=None, progress=True, isolate=True, drop=True):
+def grade(lab, submissions, *, out, jobs=1, timeout=20.0, memory_mb=512, budget=300.0,
+          gradescope=False, force=False, labs_dir=None, progress=True, isolate=True, drop=True):
     """Grade submissions of a lab into ``out``.
 
     Parameters
@@ -88,6 +88,9 @@ def grade(lab, submissions, *, out, jobs=1, timeout=20.0, memory_mb=512, gradesc
         Wall-clock budget per notebook cell and per question [s].
     memory_mb : int
         Memory per submission beyond the preloaded modules [MiB].
+    budget : float
+        Wall-clock budget of a whole submission, restarts included [s]; what is not done
+        by then is scored as timed out.
     gradescope : bool
         Also write Gradescope ``results.json`` files.
     force : bool
@@ -112,6 +115,8 @@ def grade(lab, submissions, *, out, jobs=1, timeout=20.0, memory_mb=512, gradesc
         raise ValueError(f"jobs must be an integer >= 1; got {jobs!r}")
     if not timeout > 0:
         raise ValueError(f"timeout must be > 0 seconds; got {timeout!r}")
+    if not budget > 0:
+        raise ValueError(f"budget must be > 0 seconds; got {budget!r}")
     if not (isinstance(memory_mb, int) and memory_mb >= 16):
         raise ValueError(f"memory must be an integer >= 16 MiB; got {memory_mb!r}")
     loaded = load_lab(lab, labs_dir=labs_dir)
@@ -128,7 +133,8 @@ def grade(lab, submissions, *, out, jobs=1, timeout=20.0, memory_mb=512, gradesc
             log.warning("%s", s.problem)
     hide = [str(out), str(Path(__file__).resolve().parent)] + sorted({str(Path(p).resolve().parent if Path(p).is_file() else Path(p).resolve())
                                 for p in submissions if Path(p).exists()})
-    settings = Settings(timeout=float(timeout), memory_mb=memory_mb, isolate=isolate, drop=drop, hide=hide)
+    settings = Settings(timeout=float(timeout), memory_mb=memory_mb, budget=float(budget),
+                        isolate=isolate, drop=drop, hide=hide)
     done, todo = {}, []
     for s in subs:
         path = out / "results" / f"{safe_name(s.student)}.json"
@@ -165,7 +171,7 @@ def _run(todo, done, loaded, settings, jobs, progress):
             for fut in as_completed([pool.submit(work, item) for item in todo]):
                 student, result = fut.result()
                 done[student] = result
-                if result["status"] in ("error", "wrong_lab"):
+                if result["status"] in ("error", "wrong_lab"):  # ungradable: logged by the runner
                     log.warning("%s: %s", student, result["message"])
                 if bar is not None:
                     bar.update(1)
@@ -184,7 +190,7 @@ def _write_outputs(results, loaded, out, gradescope, settings):
                   "questions": [{"name": q.name, "function": q.function, "points": q.points,
                                  "compare": q.compare.describe(), "forbid": list(loaded.forbid[q.name])}
                                 for q in lab.questions],
-                  "settings": {"timeout": settings.timeout, "memory_mb": settings.memory_mb},
+                  "settings": settings.record(),
                   "results": [{k: v for k, v in r.items() if k != "elapsed_s"} for r in results]}
     atomic_write(out / "grades.json", dumps(everything))
     if gradescope:

@@ -12,13 +12,14 @@ question that hangs or crashes costs that question only.
 
 import hashlib
 import logging
+import signal
 import time
 from dataclasses import dataclass, field
 
 from .assign import IDENTITY_KEY
 from .cases import build_cases, submission_seed
 from .compare import Verdict
-from .errors import ProtocolError, SandboxError, SubmissionError
+from .errors import AuthoringError, ProtocolError, SandboxError, SubmissionError
 from .feedback import plain
 from .forbidden import scan_cells
 from .forkserver import SandboxCrash, SandboxTimeout
@@ -43,6 +44,9 @@ class Settings:
         Wall-clock budget of each notebook cell and of each question [s].
     memory_mb : int
         Memory a submission may use beyond the preloaded modules [MiB].
+    budget : float
+        Wall-clock budget of the whole submission, every sandbox and restart included [s]:
+        one slow or hanging notebook cannot stall a batch for longer.
     isolate, drop : bool
         Use namespaces / drop to ``nobody`` when the grader is root.
     hide : list of str
@@ -51,9 +55,14 @@ class Settings:
 
     timeout: float = 20.0
     memory_mb: int = 512
+    budget: float = 300.0
     isolate: bool = True
     drop: bool = True
     hide: list = field(default_factory=list)
+
+    def record(self):
+        """The settings a stored result must match to be reused (and that it records)."""
+        return {"timeout": self.timeout, "memory_mb": self.memory_mb, "budget": self.budget}
 
 
 class _Run:
@@ -66,6 +75,9 @@ class _Run:
         self.cell_hits = {}       # forbidden name -> cell indices (run time)
         self.answers = {}         # question name -> answer dict or ("timeout"|"crash"|..., text)
         self.protections = None
+        self.deadline = time.monotonic() + settings.budget
+        self.crashed = []         # questions and cells that crashed in the current sandbox
+        self.exits = {}           # cell index or question name -> how its process ended
         self.limits = Limits(cpu=int(settings.timeout * (len(cells) + len(loaded.lab.questions) + 2)) + 1,
                              memory_mb=settings.memory_mb)
 
@@ -76,32 +88,47 @@ class _Run:
         self.protections = sb.protections
         return sb
 
+    def until(self):
+        """Deadline of the next step: the per-step timeout, within the submission's budget."""
+        return min(time.monotonic() + self.settings.timeout, self.deadline)
+
+    def over_budget(self):
+        """True once the submission's whole budget is spent."""
+        return time.monotonic() >= self.deadline - 1e-3
+
+    def kind(self, exc):
+        """``timeout``, ``budget``, ``crash`` or ``protocol`` for a sandbox exception."""
+        kind = _kind(exc)
+        return "budget" if kind == "timeout" and self.over_budget() else kind
+
+    def closed(self, sb):
+        """Record how the sandbox's process ended for what crashed in it."""
+        how = _exit_text(sb.exit_code, self.limits)
+        for what in self.crashed:
+            self.exits[what] = how
+        self.crashed = []
+
     def run_cells(self, sb, forbid):
         """Run the notebook; return None when ready, else the kind of failure."""
         cells = [[i, src] for i, src in self.cells if i not in self.skip]
-        t = self.settings.timeout
-        sb.send({"op": "run", "cells": cells, "forbid": sorted(forbid)}, time.monotonic() + t)
-        hello = sb.recv(time.monotonic() + t)
+        sb.send({"op": "run", "cells": cells, "forbid": sorted(forbid)}, self.until())
+        hello = sb.recv(self.until())
         if hello.get("op") != "hello":
             raise ProtocolError("expected hello")
         current = None
         for index, _ in cells:
             current = index
             try:
-                msg = sb.recv(time.monotonic() + t)
+                msg = sb.recv(self.until())
                 if msg != {"op": "cell", "i": index, "phase": "start"}:
                     raise ProtocolError(f"unexpected message while running cell {index}")
-                msg = sb.recv(time.monotonic() + t)
+                msg = sb.recv(self.until())
                 if msg.get("op") != "cell" or msg.get("i") != index or msg.get("phase") != "end":
                     raise ProtocolError(f"unexpected message after cell {index}")
-            except SandboxTimeout:
-                return current, "timeout"
-            except SandboxCrash:
-                return current, "crash"
-            except ProtocolError:
-                return current, "protocol"
+            except (SandboxTimeout, SandboxCrash, ProtocolError) as exc:
+                return current, self.kind(exc)
             self._note_cell(index, msg)
-        msg = sb.recv(time.monotonic() + t)
+        msg = sb.recv(self.until())
         if msg != {"op": "ready"}:
             raise ProtocolError("expected ready")
         return None
@@ -118,7 +145,7 @@ class _Run:
     def ask(self, sb, question, specs):
         kw = [[[k, encode_value(v)] for k, v in s.kwargs.items()] for s in specs]
         cases = [{"args": [encode_value(a) for a in s.args], "kwargs": k} for s, k in zip(specs, kw)]
-        deadline = time.monotonic() + self.settings.timeout
+        deadline = self.until()
         sb.send({"op": "ask", "q": question.name, "function": question.function,
                  "kind": question.kind, "cases": cases}, deadline)
         msg = sb.recv(deadline)
@@ -155,6 +182,12 @@ def _drive(run, specs):
     for forbid, questions in _group(run.loaded.lab, run.loaded.forbid):
         pending, restarts = list(questions), 0
         while pending:
+            if run.over_budget():
+                for q in pending:
+                    run.answers.setdefault(q.name, ("budget", ""))
+                    if isinstance(run.answers[q.name], dict):   # public cases answered only
+                        run.answers[q.name] = ("budget", "")
+                break
             if restarts > MAX_RESTARTS + len(questions):
                 for q in pending:
                     run.answers[q.name] = ("crash", "the sandbox failed repeatedly")
@@ -165,19 +198,26 @@ def _drive(run, specs):
                 try:
                     failed = run.run_cells(sb, forbid)
                 except (SandboxTimeout, SandboxCrash, ProtocolError) as exc:
-                    failed = (None, _kind(exc))
+                    failed = (None, run.kind(exc))
                 if failed is not None:
                     cell, kind = failed
+                    if kind == "budget":
+                        continue                  # the check at the top of the loop ends it
                     if cell is None:
                         for q in pending:
                             run.answers[q.name] = (kind, "the notebook could not be run")
+                        broken = [q.name for q in pending]
                         pending = []
                     else:
                         run.skip[cell] = kind
+                        broken = [cell]
+                    if kind == "crash":
+                        run.crashed.extend(broken)
                     continue
                 _ask_all(run, sb, pending, specs)
             finally:
                 sb.close()
+                run.closed(sb)
 
 
 def _ask_all(run, sb, pending, specs):
@@ -201,7 +241,12 @@ def _ask_all(run, sb, pending, specs):
                 if hidden and not (msg["found"] and msg["callable"]):
                     raise ProtocolError(f"{q.function} disappeared between its public and hidden cases")
             except (SandboxTimeout, SandboxCrash, ProtocolError) as exc:
-                run.answers[q.name] = (_kind(exc), str(exc) if isinstance(exc, ProtocolError) else "")
+                kind = run.kind(exc)
+                if kind == "budget":
+                    return                        # _drive marks every pending question
+                run.answers[q.name] = (kind, str(exc) if isinstance(exc, ProtocolError) else "")
+                if kind == "crash":
+                    run.crashed.append(q.name)
                 pending.remove(q)
                 return
             if hidden:
@@ -216,11 +261,31 @@ def _kind(exc):
     return {SandboxTimeout: "timeout", SandboxCrash: "crash"}.get(type(exc), "protocol")
 
 
-FAILURE_TEXT = {
-    "timeout": "did not finish within the time limit",
-    "crash": "the process running it died (exit, kill, or a resource limit)",
-    "protocol": "sent an answer the grader could not accept",
-}
+def _failure_text(kind, settings):
+    """What happened, in the words a student understands."""
+    return {
+        "timeout": f"ran longer than {settings.timeout:g} s, the time limit of each cell and "
+                   "each question",
+        "budget": f"was not reached: the notebook used up the {settings.budget:g} s that one "
+                  "submission may take in all",
+        "crash": "the process running it crashed",
+        "protocol": "sent an answer the grader could not accept",
+    }[kind]
+
+
+def _exit_text(code, limits):
+    """How a crashed sandbox process ended (``None`` when the supervisor did not say)."""
+    if not isinstance(code, int):
+        return ""
+    if code >= 0:
+        return f"it exited with code {code}"
+    try:
+        name = signal.Signals(-code).name
+    except ValueError:
+        name = "an unknown signal"
+    if -code == signal.SIGXCPU:
+        return f"it used more than its {limits.cpu} s of CPU time (signal {-code}, {name})"
+    return f"signal {-code}, {name}"
 
 
 def _signature_problem(question, answer, spec):
@@ -235,12 +300,15 @@ def _signature_problem(question, answer, spec):
             f"{len(params)} parameter{'s' * (len(params) != 1)}, but it is called with {want}")
 
 
-def _judge_case(question, spec, result):
+def _judge_case(question, spec, result, settings):
     if "error" in result:
         err = result["error"] if isinstance(result["error"], dict) else {}
         etype, emsg = str(err.get("type", "Error"))[:100], str(err.get("message", ""))[:300]
         if emsg.startswith(MARKER):
             return Verdict(False, "forbidden", emsg[len(MARKER):]), None
+        if etype == "MemoryError":
+            return Verdict(False, "memory", f"used more than the {settings.memory_mb} MB memory "
+                                            "limit (MemoryError)"), None
         return Verdict(False, "error", f"raised {etype}: {emsg}" if emsg else f"raised {etype}"), None
     try:
         obtained = decode_value(result["value"])
@@ -249,7 +317,7 @@ def _judge_case(question, spec, result):
     return question.compare.compare(spec.expected, obtained), obtained
 
 
-def _judge_question(question, answer, specs, forbidden_hits):
+def _judge_question(question, answer, specs, forbidden_hits, settings, exit_text=""):
     """Return the result dict of one question (score computed here, in the parent)."""
     out = {"name": question.name, "function": question.function, "points": question.points,
            "score": 0.0, "status": "failed", "reason": "", "cases": []}
@@ -259,7 +327,9 @@ def _judge_question(question, answer, specs, forbidden_hits):
         return out
     if isinstance(answer, tuple):
         kind, detail = answer
-        out.update(status=kind, reason=f"{question.function}: {FAILURE_TEXT[kind]}"
+        detail = "; ".join(d for d in (detail, exit_text) if d)
+        out.update(status="timeout" if kind == "budget" else kind,
+                   reason=f"{question.function}: {_failure_text(kind, settings)}"
                    + (f" ({detail})" if detail else ""))
         return out
     if not answer["found"]:
@@ -273,7 +343,7 @@ def _judge_question(question, answer, specs, forbidden_hits):
         return out
     passed = 0
     for spec, result in zip(specs, answer["results"]):
-        verdict, obtained = _judge_case(question, spec, result)
+        verdict, obtained = _judge_case(question, spec, result, settings)
         if verdict.kind == "error" and "TypeError" in verdict.message:
             sig = _signature_problem(question, answer, spec)
             if sig:
@@ -298,14 +368,25 @@ def _judge_question(question, answer, specs, forbidden_hits):
 
 
 def _summary(run, questions):
-    notes = [f"cell {i} {FAILURE_TEXT[k].split(' (')[0]} and was skipped" if k != "crash"
-             else f"cell {i} killed its process and was skipped" for i, k in sorted(run.skip.items())]
+    notes = [f"cell {i} {_failure_text(k, run.settings)}"
+             + (f" ({run.exits[i]})" if run.exits.get(i) else "") + " and was skipped"
+             for i, k in sorted(run.skip.items())]
     for q in questions:
         if q["status"] in ("timeout", "crash", "protocol", "forbidden"):
             notes.append(f"{q['name']}: {q['status']}")
+    if run.over_budget():
+        notes.append(f"the submission used up the {run.settings.budget:g} s it may take in all")
     timed_out = any(k == "timeout" for k in run.skip.values()) or any(
         q["status"] == "timeout" for q in questions)
     return ("timeout" if timed_out else "graded"), "; ".join(notes)
+
+
+def _ungradable(result, why):
+    """A fault of the grading run, not of the student's code: no score, a rerun needed."""
+    result.update(status="ungradable", score=None,
+                  message=f"a grading fault, not your code ({why}): the instructor reruns it")
+    log.error("%s: %s", result["student"], result["message"])
+    return result
 
 
 def _identity(nb, loaded):
@@ -353,7 +434,7 @@ def _grade(submission, loaded, server, settings):
     lab = loaded.lab
     result = {"student": submission.student, "source": submission.source,
               "sha256": submission.sha256, "lab": lab.name, "lab_version": loaded.version,
-              "settings": {"timeout": settings.timeout, "memory_mb": settings.memory_mb},
+              "settings": settings.record(),
               "status": "error", "message": "", "score": 0.0, "max_score": lab.max_points,
               "seed": None, "questions": [], "cells": {}, "protections": None}
     if submission.problem:
@@ -371,21 +452,24 @@ def _grade(submission, loaded, server, settings):
     cells = code_cells(nb)
     seed = submission_seed(loaded.salt, submission.student, submission.sha256)
     result["seed"] = seed
-    specs = {q.name: build_cases(q, loaded.references[q.name], seed=seed, position=i)
-             for i, q in enumerate(lab.questions)}
+    try:
+        specs = {q.name: build_cases(q, loaded.references[q.name], seed=seed, position=i)
+                 for i, q in enumerate(lab.questions)}
+    except AuthoringError as exc:
+        return _ungradable(result, str(exc))
     static = scan_cells(cells, sorted({f for fs in loaded.forbid.values() for f in fs}))
     run = _Run(loaded, server, settings, cells)
     try:
         _drive(run, specs)
     except SandboxError as exc:
-        result["message"] = f"sandbox failure: {exc}"
-        return result
+        return _ungradable(result, f"the sandbox failed: {exc}")
     questions = []
     for q in lab.questions:
         answer = run.answers.get(q.name, ("crash", "not run"))
         hits = set(loaded.forbid[q.name]) & (set(static) | set(run.cell_hits)
                                             | set(answer.get("hits", []) if isinstance(answer, dict) else []))
-        questions.append(_judge_question(q, answer, specs[q.name], hits))
+        questions.append(_judge_question(q, answer, specs[q.name], hits, settings,
+                                         run.exits.get(q.name, "")))
     result["questions"] = questions
     result["score"] = round(sum(q["score"] for q in questions), 4)
     result["status"], result["message"] = _summary(run, questions)

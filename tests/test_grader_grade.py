@@ -15,7 +15,7 @@ import pytest
 
 from grader.cli import main
 from grader.grade import grade
-from grader_support import CORPUS_DIR, FULL, LAB_DIR, hostile_notebook, write_notebook
+from grader_support import CORPUS_DIR, FULL, LAB_DIR, honest_cells, hostile_notebook, write_notebook
 
 REPO = Path(__file__).resolve().parents[1]
 HIDDEN_VALUES = ["87.125", "0.0371", "64.25", "18.75", "1.375", "3512.5", "87.9375"]
@@ -244,3 +244,84 @@ def test_a_notebook_of_another_lab_is_refused_by_name_and_the_others_graded(tmp_
     rows = {row["student"]: row for row in csv.DictReader(io.StringIO(
         (tmp_path / "out" / "gradebook.csv").read_text()))}
     assert rows["amy"]["status"] == "wrong_lab"
+
+
+def _replacing(path, replacements):
+    """The honest notebook with the cells of some questions replaced."""
+    cells = honest_cells()
+    cells.update(replacements)
+    return write_notebook(path, list(cells.values()))
+
+
+def test_failures_are_named_plainly(tmp_path):
+    subs = tmp_path / "subs"
+    subs.mkdir()
+    _replacing(subs / "loops.ipynb", {"q3": "def heat_rate(m_dot, cp, dT):\n    while True:\n        pass"})
+    _replacing(subs / "segv.ipynb", {"q3": "import ctypes\ndef heat_rate(m_dot, cp, dT):\n"
+                                           "    return ctypes.string_at(0)"})   # reads address 0
+    _replacing(subs / "hog.ipynb", {"q3": "def heat_rate(m_dot, cp, dT):\n"
+                                          "    return len(bytearray(8 * 1024 ** 3))"})
+    _replacing(subs / "wrong.ipynb", {"q3": "def heat_rate(m_dot, cp, dT):\n    return 1.0"})
+    report = grade(str(LAB_DIR), [str(subs)], out=tmp_path / "out", timeout=2.0, memory_mb=256,
+                   progress=False)
+    q3 = {r["student"]: r["questions"][2] for r in report.results}
+    assert q3["loops"]["reason"] == ("heat_rate: ran longer than 2 s, the time limit of each "
+                                     "cell and each question")
+    assert q3["segv"]["reason"] == ("heat_rate: the process running it crashed "
+                                    "(signal 11, SIGSEGV)")
+    assert q3["hog"]["cases"][0]["message"] == ("used more than the 256 MB memory limit "
+                                                "(MemoryError)")
+    feedback = (tmp_path / "out" / "feedback" / "wrong.md").read_text()
+    assert "expected: 20900.0\n      obtained: 1.0\n      tolerance: scalar within rtol=1e-09" in feedback
+    assert "hidden 1: failed (wrong value)" in feedback and "tolerance" not in feedback.split("hidden 1")[1]
+
+
+def test_a_submission_cannot_take_more_than_its_budget(tmp_path):
+    subs = tmp_path / "subs"
+    subs.mkdir()
+    loop = "    while True:\n        pass"
+    _replacing(subs / "slow.ipynb", {"q1": f"def newton_temperature(T0, Ta, k, t):\n{loop}",
+                                     "q3": f"def heat_rate(m_dot, cp, dT):\n{loop}",
+                                     "q4": f"def step_response(K, tau, t):\n{loop}"})
+    started = time.monotonic()
+    report = grade(str(LAB_DIR), [str(subs)], out=tmp_path / "out", timeout=2.0, budget=5.0,
+                   progress=False)
+    took = time.monotonic() - started
+    r = report.results[0]
+    by_q = {q["name"]: q for q in r["questions"]}
+    # sandboxes go by forbidden set: q1 | q2 | q3-q6. q1 hangs for its 2 s, q2 is right,
+    # q3 hangs for its 2 s or into the budget; by then the 5 s are spent: q4 hangs into
+    # it, and q5 and q6 are not run
+    assert by_q["q1"]["reason"].endswith("ran longer than 2 s, the time limit of each cell and each question")
+    assert by_q["q2"]["score"] == FULL["q2"]
+    for name in ("q4", "q5", "q6"):
+        assert by_q[name]["score"] == 0 and by_q[name]["status"] == "timeout"
+        assert "was not reached: the notebook used up the 5 s that one submission may take in all" \
+            in by_q[name]["reason"], by_q[name]["reason"]
+    assert r["status"] == "timeout" and "used up the 5 s it may take in all" in r["message"]
+    assert took < 5.0 + 10.0      # the budget, plus starting and closing sandboxes
+
+
+def test_a_grading_fault_is_ungradable_never_a_zero(tmp_path):
+    lab = tmp_path / "lab"
+    lab.mkdir()
+    (lab / "exercises.py").write_text(
+        "import math\nfrom grader.exercise import Case, Draw, Lab, Question\n"
+        "LAB = Lab(name='one', seed='s', questions=[Question('q1', function='root', points=1, "
+        "reference=math.sqrt, public=[Case(4.0)], draw=Draw(5, x=(-9.0, 1.0)))])\n")
+    master = {"cells": [{"cell_type": "code", "metadata": {}, "outputs": [], "execution_count": None,
+                         "source": "# QUESTION q1\nimport math\ndef root(x):\n    return math.sqrt(x)"}],
+              "metadata": {}, "nbformat": 4, "nbformat_minor": 4}
+    (lab / "master.ipynb").write_text(json.dumps(master))
+    sub = tmp_path / "amy.ipynb"
+    sub.write_text(json.dumps(master))
+    report = grade(str(lab), [str(sub)], out=tmp_path / "out", progress=False)
+    r = report.results[0]
+    assert r["status"] == "ungradable" and r["score"] is None
+    assert r["message"].startswith("a grading fault, not your code (question 'q1', hidden ")
+    assert r["message"].endswith("the reference raised ValueError: math domain error): the "
+                                 "instructor reruns it")
+    row = next(csv.DictReader(io.StringIO((tmp_path / "out" / "gradebook.csv").read_text())))
+    assert row["total"] == "" and row["status"] == "ungradable"
+    assert "Not graded yet: a grading fault, not your code" in \
+        (tmp_path / "out" / "feedback" / "amy.md").read_text()
