@@ -183,10 +183,8 @@ def _drive(run, specs):
         pending, restarts = list(questions), 0
         while pending:
             if run.over_budget():
-                for q in pending:
-                    run.answers.setdefault(q.name, ("budget", ""))
-                    if isinstance(run.answers[q.name], dict):   # public cases answered only
-                        run.answers[q.name] = ("budget", "")
+                for q in pending:             # not answered, or its public cases only
+                    run.answers[q.name] = ("budget", "")
                 break
             if restarts > MAX_RESTARTS + len(questions):
                 for q in pending:
