@@ -148,7 +148,7 @@ def _signature_message(func, q, n):
     return f"wrong signature: {q['function']}({names}) takes {len(params)} parameters, but it is called with {want}"
 
 
-def _check_one(q, ns):
+def _check_one(q, ns, forbidden):
     out = {"name": q["name"], "function": q["function"], "points": q["points"], "score": 0.0,
            "status": "failed", "reason": "", "cases": []}
     if q["function"] not in ns:
@@ -159,7 +159,7 @@ def _check_one(q, ns):
     if q["kind"] == "function" and not callable(target):
         out.update(status="missing", reason=f"{q['function']!r} is a {type(target).__name__}, not a function")
         return out, []
-    forbid = q.get("forbid", [])
+    forbid = q.get("forbid", []) if forbidden else []
     named = named_in_cells(ns, forbid)
     if not q["cases"]:
         if named:
@@ -224,7 +224,7 @@ def _plot(curves):
     return buf.getvalue()
 
 
-def check(question=None, *, namespace=None, checks=None):
+def check(question=None, *, namespace=None, checks=None, forbidden=True):
     """Check one question (``check("q1")``) or all (``check()``) against the public cases.
 
     Parameters
@@ -235,6 +235,10 @@ def check(question=None, *, namespace=None, checks=None):
         Where the functions live; defaults to the caller's globals (the notebook).
     checks : str, optional
         Self-check file; found automatically next to the notebook otherwise.
+    forbidden : bool
+        Report a call (or a cell naming) of a function the question forbids as the score 0
+        grading will give it. The master notebook, whose solutions may call the reference
+        itself, turns it off.
 
     Returns
     -------
@@ -256,7 +260,7 @@ def check(question=None, *, namespace=None, checks=None):
             raise GraderError(f"no question {question!r} in lab {data['lab']!r}; valid: {valid}")
     results, plots = [], {}
     for q in questions:
-        res, curves = _check_one(q, ns)
+        res, curves = _check_one(q, ns, forbidden)
         results.append(res)
         if curves:
             png = _plot([(i, e, o) for i, e, o in curves if o is not None])

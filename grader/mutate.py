@@ -26,9 +26,9 @@ unparse to the same code as another, or as the original, are dropped.
 
 Examples
 --------
->>> src = "def f(x):\\n    # BEGIN SOLUTION\\n    return 2.0 * x + 1\\n    # END SOLUTION\\n"
+>>> src = "def f(x):\\n    # BEGIN SOLUTION\\n    return 2.0 * x + 0.5\\n    # END SOLUTION\\n"
 >>> labels = [m.label for m in mutants(src)]
->>> "arith: 2.0 * x -> 2.0 / x" in labels, "drop: 2.0 * x + 1 -> 2.0 * x" in labels
+>>> "arith: 2.0 * x -> 2.0 / x" in labels, "drop: 2.0 * x + 0.5 -> 2.0 * x" in labels
 (True, True)
 """
 

@@ -146,3 +146,22 @@ def test_self_check_scores_q1_all_or_nothing_as_grading_does(handout):
     closed_late = {"opening": lambda T, T_low, T_high, psi: 0.0 if T < T_low + 10 else psi}
     text = repr(check("q1", namespace=closed_late, checks=str(checks)))
     assert text.startswith("q1 (opening): 0/2 - 2 of 3 public cases correct")
+
+
+def test_self_check_warns_that_calling_ecool_opening_costs_q1_and_q4(handout, master):
+    # the case of the issue: 'all public cases pass' for q1, then 0 for q1 and q4 at grading
+    def opening(T, T_low, T_high, psi):
+        return thermostat.opening(T, P.replace(T_low=T_low, T_high=T_high, psi=psi))
+
+    def thermostat_opening(T, dt, tau, h):
+        wax = master["lag_exact"](T, dt, tau, T[0])
+        seen = master["play"](wax, h, wax[0])
+        return np.array([opening(x, P.T_low, P.T_high, P.psi) for x in seen])
+
+    ns = {"opening": opening, "thermostat_opening": thermostat_opening}
+    text = repr(check(namespace=ns, checks=str(handout["checks"])))
+    assert ("q1 (opening): 0/2 - opening calls ecool.thermostat.opening, which q1 forbids: "
+            "it will score 0") in text
+    assert ("q4 (thermostat_opening): 0/3 - thermostat_opening calls ecool.thermostat.opening, "
+            "which q4 forbids: it will score 0") in text
+    assert "q1, q4 use a forbidden function and will score 0" in text.splitlines()[-1]
