@@ -22,15 +22,16 @@ from urllib.parse import unquote, urlparse
 
 from .cases import build_cases
 from .exports import atomic_write, dumps
-from .labs import load_lab
+from .labs import check_draws, load_lab
 from .notebook import code_cell, student_cells, question_of_cell, cell_source, markdown_cell
 from .protocol import encode_value
 
-__all__ = ["assign", "public_checks", "install_cell", "default_install_source", "CHECKS_SUFFIX",
-           "DISTRIBUTION"]
+__all__ = ["assign", "public_checks", "lab_identity", "install_cell", "default_install_source",
+           "CHECKS_SUFFIX", "IDENTITY_KEY", "DISTRIBUTION"]
 
 log = logging.getLogger(__name__)
 CHECKS_SUFFIX = ".checks.json"
+IDENTITY_KEY = "grader"
 DISTRIBUTION = "ecool-labs"
 INSTALL = '''\
 # Set-up: installs ecool-labs where it is missing (Google Colab, a fresh environment); where it
@@ -58,6 +59,15 @@ SETUP = ('# Self-check: run your functions on the public cases (grading also use
          "from grader import check")
 
 
+def lab_identity(loaded):
+    """Return ``{"lab": name, "version": version}`` of ``loaded`` (a LoadedLab) for the metadata.
+
+    The handout keeps it under :data:`IDENTITY_KEY`; ``grader grade`` refuses a notebook
+    whose lab name is another's (status ``wrong_lab``).
+    """
+    return {"lab": loaded.lab.name, "version": loaded.version}
+
+
 def public_checks(loaded):
     """Return the self-check data: public cases and expected outputs, per question.
 
@@ -75,7 +85,8 @@ def public_checks(loaded):
         specs = build_cases(q, loaded.references[q.name], seed=0, position=i, public_only=True)
         questions.append({
             "name": q.name, "function": q.function, "kind": q.kind, "points": q.points,
-            "params": list(q.params), "hint": q.hint,
+            "params": list(q.params), "hint": q.hint, "credit": q.credit,
+            "no_public": q.no_public,
             "compare": {"kind": q.compare.kind, "rtol": q.compare.rtol, "atol": q.compare.atol},
             "forbid": list(loaded.forbid[q.name]),
             "cases": [{"args": [encode_value(a) for a in s.args],
@@ -156,7 +167,7 @@ def student_notebook(loaded, install):
     nb["cells"] = out
     meta = nb.setdefault("metadata", {})
     meta.pop("grader_private", None)
-    meta["grader"] = {"lab": lab.name, "version": loaded.version}
+    meta[IDENTITY_KEY] = lab_identity(loaded)
     if nb.get("nbformat_minor", 0) >= 5:
         for i, cell in enumerate(nb["cells"]):
             cell.setdefault("id", f"grader-{i}")
@@ -198,6 +209,7 @@ def assign(lab, *, out, labs_dir=None, install_from=None):
                     "for Colab pass --install-from with a git or wheel URL", DISTRIBUTION, source)
     install = install_cell(source)
     loaded = load_lab(lab, labs_dir=labs_dir)
+    check_draws(loaded)
     out = Path(out)
     student, autograder = out / "student", out / "autograder"
     student.mkdir(parents=True, exist_ok=True)

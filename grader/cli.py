@@ -1,9 +1,9 @@
-"""The ``grader`` command: a thin layer over :func:`grader.assign.assign`, :func:`grader.grade.grade`
-and :func:`grader.similarity.similarity`.
+"""The ``grader`` command: a thin layer over :func:`grader.assign.assign`, :func:`grader.grade.grade`,
+:func:`grader.audit.audit` and :func:`grader.similarity.similarity`.
 
 Exit codes: 0 done (individual bad submissions are reported, one line each, and graded
-as errors); 2 usage error, unknown lab, malformed lab, nothing to grade, or fewer than two
-readable submissions to compare.
+as errors); 1 the audit found surviving mutants; 2 usage error, unknown lab, malformed lab,
+nothing to grade, or fewer than two readable submissions to compare.
 """
 
 import argparse
@@ -41,6 +41,8 @@ def build_parser():
                    help="seconds per notebook cell and per question (default 20)")
     g.add_argument("--memory", type=int, default=512,
                    help="MiB per submission beyond the preloaded modules (default 512)")
+    g.add_argument("--budget", type=float, default=300.0,
+                   help="seconds one whole submission may take, restarts included (default 300)")
     g.add_argument("--gradescope", action="store_true", help="also write Gradescope results.json")
     g.add_argument("--force", action="store_true", help="regrade submissions already graded")
     g.add_argument("--canvas-assignment-id", type=int, default=None, metavar="ID",
@@ -49,6 +51,7 @@ def build_parser():
                    help="points of the LMS assignment: totals in the LMS files are rescaled to it")
     _add_similarity(sub)
     _add_cluster_commands(sub, g)
+    _add_audit(sub)
     return parser
 
 
@@ -94,6 +97,34 @@ def _add_cluster_commands(sub, grade_parser):
     b.add_argument("--out", required=True, help="zip file to write (autograder.zip)")
 
 
+def _add_audit(sub):
+    u = sub.add_parser("audit", help="mutation-test the lab's cases: which wrong solutions keep "
+                                     "more than half of the points")
+    u.add_argument("lab", help="lab name or folder")
+    u.add_argument("--out", default=None, help="folder for audit.md and audit.json")
+    u.add_argument("--question", action="append", default=None,
+                   help="audit only this question (repeatable)")
+    u.add_argument("--draws", type=int, default=2,
+                   help="pseudo-submissions whose drawn cases each mutant meets (default 2)")
+    u.add_argument("--jobs", type=int, default=1, help="mutants run at once (default 1)")
+    u.add_argument("--timeout", type=float, default=None,
+                   help="seconds per mutant (default: max(5, 10 x the solution's time))")
+
+
+def _audit(args):
+    from .audit import audit
+    report = audit(args.lab, out=args.out, labs_dir=args.labs, draws=args.draws, jobs=args.jobs,
+                   questions=args.question, timeout=args.timeout)
+    for q in report.questions:
+        for s in q.unexplained:
+            log.warning("%s: %s keeps %g/%g", q.name, s["label"], s["score"], q.points)
+        for label in q.stale:
+            log.warning("%s: %s is listed as equivalent but does not survive", q.name, label)
+    if args.out:
+        log.info("report: %s", f"{args.out}/audit.md")
+    return 0 if report.passed else 1
+
+
 def _setup_logging(quiet):
     handler = logging.StreamHandler(sys.stderr)
     handler.setFormatter(TerminalFormatter("grader: %(message)s"))
@@ -122,15 +153,17 @@ def main(argv=None):
             return 0
         if args.command == "similarity":
             return _similarity(args)
+        if args.command == "audit":
+            return _audit(args)
         from .grade import grade
         from .lms import LmsOptions
         from .shards import parse_shard
         lms = LmsOptions(canvas_assignment=args.canvas_assignment_id, points=args.lms_points)
         shard = parse_shard(args.shard) if args.shard is not None else None
         report = grade(args.lab, args.submissions, out=args.out, jobs=args.jobs, timeout=args.timeout,
-                       memory_mb=args.memory, gradescope=args.gradescope, force=args.force,
-                       labs_dir=args.labs, progress=not args.quiet, lms=lms, tier=args.isolation,
-                       shard=shard)
+                       memory_mb=args.memory, budget=args.budget, gradescope=args.gradescope,
+                       force=args.force, labs_dir=args.labs, progress=not args.quiet, lms=lms,
+                       tier=args.isolation, shard=shard)
     except GraderError as exc:
         log.error("%s", exc)
         return 2

@@ -41,7 +41,8 @@ import numpy as np
 from .compare import Comparison, Scalar
 from .errors import AuthoringError
 
-__all__ = ["Case", "Draw", "Question", "Lab", "DEFAULT_PRELOAD", "NAME_PATTERN", "VISIBILITIES"]
+__all__ = ["Case", "Draw", "Question", "Lab", "DEFAULT_PRELOAD", "NAME_PATTERN", "VISIBILITIES",
+           "CREDIT_RULES", "score_cases", "check_draw_names"]
 
 NAME_PATTERN = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
 
@@ -57,6 +58,34 @@ DEFAULT_PRELOAD = (
 
 VISIBILITIES = ("visible", "hidden", "after_due_date", "after_published")
 """Gradescope's visibility values of a test (when a student sees it)."""
+
+CREDIT_RULES = ("share", "all")
+
+
+def score_cases(points, credit, passed, n):
+    """Points earned with ``passed`` of ``n`` cases right under ``credit`` (share or all).
+
+    One function, so grading, the self-check and the audit score alike.
+
+    Parameters
+    ----------
+    points : float
+        The question's points.
+    credit : {"share", "all"}
+        Equal share per case, or all the points only when every case passes.
+    passed, n : int
+        Cases passed, cases run.
+
+    Returns
+    -------
+    float
+        Rounded to 4 decimals; 0 when ``n`` is 0.
+    """
+    if n <= 0:
+        return 0.0
+    if credit == "all":
+        return float(points) if passed == n else 0.0
+    return round(float(points) * passed / n, 4)
 
 
 class Case:
@@ -149,7 +178,7 @@ class Question:
     function : str
         Name the student must define in the notebook.
     points : float
-        Credit for the question; each case carries an equal share.
+        Credit for the question, shared among its cases by ``credit``.
     reference : callable, dotted name or "master"
         Computes expected outputs: a trusted function (``ecool`` or lab code), its dotted
         name (``"ecool.thermostat.opening"``, imported after ``python_path`` is set), or
@@ -180,6 +209,16 @@ class Question:
     hidden_visibility : {"visible", "hidden", "after_due_date", "after_published"}
         When a student sees the test of the hidden and drawn cases (default: once grades
         are published, so nobody reads "all tests passed" while hidden cases failed).
+    credit : {"share", "all"}
+        ``share``: each case carries an equal share of the points; ``all``: the points go
+        only to a function that passes every case (for a question where most cases are
+        right even for a wrong function, so a share would reward it).
+    equivalent : dict of str to str
+        Mutants of the master's solution that ``grader audit`` may let survive, by label
+        (``"const: 900.0 -> 901.0"``), each with the reason it computes the same answer.
+    no_public : str
+        Why a function question has no public case (required then; the self-check shows it).
+        A variable has none by design: its only case would print the answer in the handout.
     """
 
     name: str
@@ -197,6 +236,9 @@ class Question:
     params: tuple = ()
     visibility: str = "visible"
     hidden_visibility: str = "after_published"
+    credit: str = "share"
+    equivalent: dict = field(default_factory=dict)
+    no_public: str = ""
 
     def __post_init__(self):
         where = f"question {self.name!r}"
@@ -212,6 +254,13 @@ class Question:
                 or not math.isfinite(self.points) or self.points <= 0:
             raise AuthoringError(f"{where}: points must be a number > 0; got {self.points!r}")
         self.points = float(self.points)
+        if self.credit not in CREDIT_RULES:
+            raise AuthoringError(f"{where}: credit must be 'share' or 'all'; got {self.credit!r}")
+        if not isinstance(self.equivalent, dict) or not all(
+                isinstance(k, str) and k and isinstance(v, str) and v.strip()
+                for k, v in self.equivalent.items()):
+            raise AuthoringError(f"{where}: equivalent must map each mutant label to a "
+                                 f"non-empty reason; got {self.equivalent!r}")
         if self.kind not in ("function", "variable"):
             raise AuthoringError(f"{where}: kind must be 'function' or 'variable'; got {self.kind!r}")
         if not isinstance(self.compare, Comparison):
@@ -227,17 +276,45 @@ class Question:
                     raise AuthoringError(f"{where}: {group}[{i}] must be a Case; got {case!r}")
         if self.draw is not None and not isinstance(self.draw, Draw):
             raise AuthoringError(f"{where}: draw must be a Draw or None")
+        if self.draw is not None and self.params:
+            check_draw_names(where, self.draw, self.params)
         if self.kind == "function" and not (self.public or self.hidden or self.draw):
             raise AuthoringError(f"{where}: declare at least one case")
+        if self.kind == "function" and not self.public and not str(self.no_public).strip():
+            raise AuthoringError(f"{where}: no public case, so the self-check cannot check it; "
+                                 "add one, or say why with no_public='...'")
         if self.kind == "variable":
             # One case, and a hidden one: a public case would print the expected value in
             # the handout's self-check file, which would give the answer away.
             self.public, self.hidden, self.draw = [], [Case()], None
+            self.no_public = self.no_public or "its value would give the answer away"
         self.forbid = [str(f) for f in self.forbid]
         for name in self.forbid:
             if "." not in name or not all(NAME_PATTERN.match(p) for p in name.split(".")):
                 raise AuthoringError(f"{where}: forbid entries must be dotted names like "
                                      f"'ecool.thermostat.opening'; got {name!r}")
+
+    def score(self, passed, n):
+        """Return the points earned with ``passed`` of ``n`` cases right, by the credit rule.
+
+        Parameters
+        ----------
+        passed, n : int
+            Cases passed, cases run.
+
+        Returns
+        -------
+        float
+
+        Examples
+        --------
+        >>> Question("q1", function="f", points=3, reference=abs, public=[Case(1)]).score(2, 3)
+        2.0
+        >>> Question("q1", function="f", points=3, reference=abs, public=[Case(1)],
+        ...          credit="all").score(2, 3)
+        0.0
+        """
+        return score_cases(self.points, self.credit, passed, n)
 
 
 @dataclass
@@ -304,6 +381,29 @@ class Lab:
             if q.name == name:
                 return q
         raise KeyError(f"no question {name!r}; valid: {[q.name for q in self.questions]}")
+
+
+def check_draw_names(where, draw, params):
+    """Refuse a Draw whose names are not the first parameters, in order (values go by position).
+
+    Parameters
+    ----------
+    where : str
+        ``question 'q1'``, for the message.
+    draw : Draw
+    params : sequence of str
+        The function's parameter names.
+
+    Raises
+    ------
+    AuthoringError
+        Naming both lists and the fix.
+    """
+    names, params = list(draw.params), list(params)
+    if names != params[:len(names)]:
+        raise AuthoringError(f"{where}: Draw names ({', '.join(names)}) are not the function's "
+                             f"parameters in order ({', '.join(params)}): rename them; drawn "
+                             "values are passed by position")
 
 
 def rng_for(seed):

@@ -39,6 +39,7 @@ KIND_TEXT = {
     "ok": "passed", "wrong_value": "wrong value", "wrong_type": "wrong type",
     "wrong_shape": "wrong shape", "not_finite": "NaN or infinite value", "error": "raised an error",
     "signature": "wrong signature", "protocol": "answer rejected", "forbidden": "forbidden reference",
+    "memory": "used too much memory",
 }
 
 
@@ -115,6 +116,8 @@ def _case_lines(case):
     if case["kind"] not in ("error", "signature"):
         lines.append(f"      expected: {_short(case.get('expected'))}")
         lines.append(f"      obtained: {_short(case.get('obtained'))}")
+        if case.get("tolerance"):
+            lines.append(f"      tolerance: {case['tolerance']}")
     return lines
 
 
@@ -159,10 +162,16 @@ def student_markdown(result, lab):
     str
     """
     title = lab.title or lab.name
-    lines = [f"# Feedback: {title}", "", f"Student: {result['student']}",
-             f"Score: {_num(result['score'])} / {_num(result['max_score'])}"]
+    lines = [f"# Feedback: {title}", "", f"Student: {result['student']}"]
+    if result["status"] == "ungradable":
+        lines += ["", f"Not graded yet: {result['message']}."]
+        return "\n".join(lines) + "\n"
+    lines.append(f"Score: {_num(result['score'])} / {_num(result['max_score'])}")
     if result["status"] == "error":
         lines += ["", f"This submission could not be graded: {result['message']}"]
+        return "\n".join(lines) + "\n"
+    if result["status"] == "wrong_lab":
+        lines += ["", f"This submission was not graded: {result['message']}"]
         return "\n".join(lines) + "\n"
     if result.get("message"):
         lines += ["", f"Notes: {result['message']}"]

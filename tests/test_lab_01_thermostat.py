@@ -14,7 +14,9 @@ import pytest
 
 from ecool import thermostat
 from ecool.parameters import PlantParameters
+from grader import check
 from grader.assign import assign
+from grader.audit import audit, audit_markdown, score_function
 from grader.labs import load_lab
 
 LAB = pathlib.Path(__file__).resolve().parents[1] / "labs" / "01_thermostat"
@@ -97,8 +99,13 @@ def test_swing_doubles_with_the_default_hysteresis(master, exercises):
     assert s15 - s0 > 10 * 0.1                         # far outside the q6 tolerance
 
 
-def test_handout_does_not_hold_the_hidden_analysis_numbers(tmp_path, exercises):
-    paths = assign(str(LAB), out=tmp_path)
+@pytest.fixture(scope="module")
+def handout(tmp_path_factory):
+    return assign(str(LAB), out=tmp_path_factory.mktemp("handout"))
+
+
+def test_handout_does_not_hold_the_hidden_analysis_numbers(handout, exercises):
+    paths = handout
     checks = json.loads(paths["checks"].read_text())
     text = paths["checks"].read_text() + paths["notebook"].read_text()
     assert f"{exercises.ref_swing(1.5):.4f}"[:6] not in text
@@ -106,3 +113,55 @@ def test_handout_does_not_hold_the_hidden_analysis_numbers(tmp_path, exercises):
     names = {q["name"]: q for q in checks["questions"]}
     assert "ecool.thermostat.hysteresis_loop" in names["q4"]["forbid"]
     assert "ecool.thermostat.opening" in names["q1"]["forbid"]
+
+
+def test_q1_cases_catch_every_mutant_of_the_opening_law(loaded, master):
+    report = audit(loaded, questions=["q1"], namespace=master)
+    assert report.passed, audit_markdown(report)
+
+
+def test_a_band_1_k_too_wide_earns_nothing(loaded, master):
+    # right below, above and at mid-band, wrong at the edges: all-or-nothing gives it 0
+    wide = ("def opening(T, T_low, T_high, psi):\n"
+            "    return psi * np.clip((T - T_low + 0.5) / (T_high - T_low + 1.0), 0.0, 1.0)\n")
+    assert score_function(loaded, "q1", wide, namespace=master) == [0.0, 0.0]
+
+
+def test_a_swing_window_ending_at_1200_s_loses_more_than_half(loaded, master):
+    # below h = 0.4 K the window's maximum is at 1500 s, and most cases are there
+    short = ("def swing(h):\n    run = simulate(test1, params=P.replace(hysteresis=h))\n"
+             "    T_window = run['T_e_K'][run.window(900.0, 1200.0)]\n"
+             "    return float(T_window.max() - T_window.min())\n")
+    assert max(score_function(loaded, "q6", short, namespace=master)) <= 1.0
+
+
+@pytest.mark.slow
+def test_every_mutant_of_the_master_is_caught_or_listed_as_equivalent():
+    report = audit(str(LAB), jobs=2)
+    assert report.passed, audit_markdown(report)
+
+
+def test_self_check_scores_q1_all_or_nothing_as_grading_does(handout):
+    checks = handout["checks"]
+    closed_late = {"opening": lambda T, T_low, T_high, psi: 0.0 if T < T_low + 10 else psi}
+    text = repr(check("q1", namespace=closed_late, checks=str(checks)))
+    assert text.startswith("q1 (opening): 0/2 - 2 of 3 public cases correct")
+
+
+def test_self_check_warns_that_calling_ecool_opening_costs_q1_and_q4(handout, master):
+    # the case of the issue: 'all public cases pass' for q1, then 0 for q1 and q4 at grading
+    def opening(T, T_low, T_high, psi):
+        return thermostat.opening(T, P.replace(T_low=T_low, T_high=T_high, psi=psi))
+
+    def thermostat_opening(T, dt, tau, h):
+        wax = master["lag_exact"](T, dt, tau, T[0])
+        seen = master["play"](wax, h, wax[0])
+        return np.array([opening(x, P.T_low, P.T_high, P.psi) for x in seen])
+
+    ns = {"opening": opening, "thermostat_opening": thermostat_opening}
+    text = repr(check(namespace=ns, checks=str(handout["checks"])))
+    assert ("q1 (opening): 0/2 - opening calls ecool.thermostat.opening, which q1 forbids: "
+            "it will score 0") in text
+    assert ("q4 (thermostat_opening): 0/3 - thermostat_opening calls ecool.thermostat.opening, "
+            "which q4 forbids: it will score 0") in text
+    assert "q1, q4 use a forbidden function and will score 0" in text.splitlines()[-1]
