@@ -185,13 +185,16 @@ def _group_tests(q, question):
               ("hidden", "hidden cases", round(q["points"] - public_max, 4), question.hidden_visibility)]
     tests = []
     public_score = 0.0
+    # the question's own score (credit rule, forbidden calls) split in proportion to the cases
+    # passed, so neither part is negative and the two add up to the question's score
+    passed_all = sum(c["passed"] for c in q["cases"])
     for group, label, max_score, visibility in groups:
         if max_score <= 0:
             continue
         cases = [c for c in q["cases"] if c["group"] == group]
         passed = sum(c["passed"] for c in cases)
         if group == "public":
-            score = public_score = round(q["points"] * passed / n, 4) if q["cases"] else 0.0
+            score = public_score = round(q["score"] * passed / passed_all, 4) if passed_all else 0.0
         else:
             score = round(q["score"] - public_score, 4)
         part = dict(q, cases=cases, score=score, points=max_score,

@@ -327,3 +327,28 @@ def test_a_grading_fault_is_ungradable_never_a_zero(tmp_path):
     assert row["total"] == "" and row["status"] == "ungradable"
     assert "Not graded yet: a grading fault, not your code" in \
         (tmp_path / "out" / "feedback" / "amy.md").read_text()
+
+
+def _question_result(score, passed, groups):
+    return {"name": "q1", "function": "f", "points": 2.0, "score": score, "reason": "",
+            "status": "graded", "forbidden": [],
+            "cases": [{"group": g, "passed": p, "name": f"{g} {k}", "kind": "value", "label": None,
+                       "message": "", "args": [], "expected": 1.0, "obtained": 1.0}
+                      for k, (g, p) in enumerate(zip(groups, passed))]}
+
+
+@pytest.mark.parametrize("credit, passed, score, expected", [
+    ("share", [True, True, True, False], 1.5, (1.0, 0.5)),     # each case an equal share
+    ("all", [True, True, True, False], 0.0, (0.0, 0.0)),       # one hidden failure: nothing
+    ("all", [True, True, True, True], 2.0, (1.0, 1.0)),
+    ("share", [True, True, True, True], 0.0, (0.0, 0.0)),      # a forbidden call scores 0
+])
+def test_gradescope_groups_split_the_questions_own_score(credit, passed, score, expected):
+    from grader.exercise import Case, Question
+    from grader.exports import _group_tests
+
+    question = Question("q1", function="f", points=2, reference=abs, credit=credit,
+                        public=[Case(1.0), Case(2.0)], hidden=[Case(3.0), Case(4.0)])
+    tests = _group_tests(_question_result(score, passed, ["public"] * 2 + ["hidden"] * 2), question)
+    assert tuple(t["score"] for t in tests) == expected
+    assert sum(t["score"] for t in tests) == pytest.approx(score)
