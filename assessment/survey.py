@@ -1,35 +1,40 @@
 """Load pre/post survey CSVs and the item → learning-goal map, and validate them.
 
-Two survey layouts are read (see ``docs/assessment.md``):
+Layouts read (see ``docs/assessment.md``):
 
 * **wide**: ``student_id, term, phase, Q1, …, Qk``, one row per student per phase;
-* **long**: ``student_id, term, phase, item, score``, one row per answer.
+* **long**: ``student_id, term, phase, item, score``, one row per answer;
+* **exports** of Google Forms, Qualtrics and Canvas: key columns found by their usual names
+  (:mod:`assessment.columns`), other columns left out with a note, text answers read on the
+  usual scales (:mod:`assessment.answers`), the term and phase given for the whole file when
+  the export has no such column.
 
-Scores must be numbers within the scale (1–5 by default). An empty cell is a missing answer: the
-student is then left out of that goal's analysis (listwise deletion), and counted. A repeated
-student × term × phase, a non-numeric or out-of-range score, an item absent from the map or a
-missing column is an :class:`~assessment.errors.InputError` naming file, row and column.
+An empty cell (or ``N/A``, ``-``) is a missing answer: the student is then left out of that
+goal's analysis (listwise deletion), and named. A repeated student × term × phase, an answer
+that is not a score, phases whose order is not known from their names, or a missing column is
+an :class:`~assessment.errors.InputError` naming file, row and column.
 """
 
 import logging
-import math
+import os
 from dataclasses import dataclass, field
 
 import numpy as np
 
+from .answers import SCALES, convert_columns, load_labels
+from .columns import factorize, find_layout
 from .csvfile import read_csv
 from .errors import InputError, where
+from .phases import order_phases
+from .table import read_table
 
 __all__ = ["ItemMap", "Survey", "load_items", "load_survey", "survey_from_arrays",
-           "KEY_COLUMNS", "PHASE_ORDER"]
+           "KEY_COLUMNS", "DUPLICATES"]
 
 log = logging.getLogger(__name__)
 
 KEY_COLUMNS = ("student_id", "term", "phase")
-"""Columns every survey file has, in either layout."""
-
-PHASE_ORDER = ("pre", "start", "mid", "middle", "post", "end")
-"""Known phase names, in time order; other names keep their order of first appearance."""
+"""The key of a row: student × term × phase."""
 
 
 @dataclass
@@ -93,6 +98,14 @@ class Survey:
     codes: dict = field(default_factory=dict, repr=False)
     """Integer codes of ``student``, ``term`` (index in :attr:`terms`) and ``phase`` (index in
     :attr:`phases`) per row, made once so that pairing needs no string comparisons."""
+    dropped: list = field(default_factory=list)
+    """Rows dropped as repeats (``--duplicates first|last``): ``(student, term, reason)``."""
+    files: list = field(default_factory=list)
+    """Survey files read, in order."""
+    row_file: np.ndarray = None
+    """Index in :attr:`files` of each row (``None`` for arrays)."""
+    row_line: np.ndarray = None
+    """File line of each row (``None`` for arrays)."""
 
 
 def load_items(path):
@@ -143,112 +156,148 @@ def load_items(path):
     return ItemMap(goals, table.path)
 
 
-def _parse_score(text, path, line, column, scale):
-    """Return the score in a cell as a float (``nan`` if empty), or raise."""
-    if text == "" or text.upper() in ("NA", "NAN"):
-        return math.nan
-    try:
-        value = float(text.replace(",", ".")) if text.count(",") == 1 else float(text)
-    except ValueError:
-        raise InputError(where(path, line, column) + f"score {text!r} is not a number") from None
-    if not math.isfinite(value) or not scale[0] <= value <= scale[1]:
-        raise InputError(
-            where(path, line, column)
-            + f"score {text!r} is outside the scale [{scale[0]:g}, {scale[1]:g}]"
-        )
-    return value
+def _constant(value, n):
+    """A byte column holding ``value`` in each of ``n`` rows."""
+    return np.full(n, str(value).encode("utf-8"))
 
 
-def _order_phases(names, phases):
-    """Return the phases in time order (explicit ``phases`` wins)."""
-    if phases is not None:
-        return list(phases)
-    known = [p for p in PHASE_ORDER if p in {n.lower() for n in names}]
-    lower = {n.lower(): n for n in names}
-    if len(known) == len(names):
-        return [lower[p] for p in known]
-    log.info("phases not all of %s: kept in order of first appearance", PHASE_ORDER)
-    return list(names)
+def _key_column(table, j, name, given):
+    """The bytes of a key column (or of the value given for the whole file); empty refused."""
+    if j is None:
+        return _constant(given, table.n_rows)
+    col = table.columns[j]
+    empty = col == b""
+    if empty.any():
+        row = int(np.argmax(empty))
+        raise InputError(where(table.path, int(table.lines[row]), table.header[j])
+                         + f"empty {name} cell")
+    return col
 
 
-def _check_keys(table):
-    """Return the column indices of the key columns, raising if one is missing."""
-    return [table.column(name) for name in KEY_COLUMNS]
+def _read_file(path, item_map, *, scale, labels, term, phase, options):
+    """Keys (bytes), item names, scores, lines and notes of one survey file."""
+    table = read_table(path)
+    if not table.n_rows:
+        raise InputError(where(table.path) + "the file has a header but no rows")
+    layout = find_layout(table, item_map, term_given=term is not None,
+                         phase_given=phase is not None, **options)
+    keys = [_key_column(table, layout.key[name], name, given)
+            for name, given in (("student_id", None), ("term", term), ("phase", phase))]
+    if layout.long:
+        keys, items, scores, lines = _pivot_long(table, keys, item_map, scale, labels)
+    else:
+        items = [item for item in item_map.items if item in layout.items]
+        scores, used = convert_columns(table, [layout.items[i] for i in items], scale=scale,
+                                       labels=labels)
+        lines = table.lines
+        if used:
+            layout.notes.append(f"{table.path}: text answers read on the {used} scale "
+                                f"({', '.join(f'{k} = {v}' for k, v in SCALES[used].items())})")
+    return keys, items, scores, lines, table.notes + layout.notes
 
 
-def _read_wide(table, item_map, scale):
-    """Rows and scores of a wide-layout table."""
-    keys = _check_keys(table)
-    items = [name for name in table.header if name not in KEY_COLUMNS]
-    if not items:
-        raise InputError(where(table.path, 1) + "no item columns after student_id, term, phase")
+def _pivot_long(table, keys, item_map, scale, labels):
+    """Long layout (one answer per row) to one row per student x term x phase."""
+    i_item, i_score = table.header.index("item"), table.header.index("score")
+    names = table.text(i_item)
     mapped = set(item_map.items)
-    for name in items:
-        if name not in mapped:
-            raise InputError(
-                where(table.path, 1, name) + f"item {name!r} is not in the item map {item_map.path}"
-            )
-    columns = [table.header.index(name) for name in items]
-    records, scores = [], []
-    for cells, line in zip(table.rows, table.lines):
-        records.append((tuple(cells[k] for k in keys), line))
-        scores.append([_parse_score(cells[c], table.path, line, table.header[c], scale)
-                       for c in columns])
-    return records, items, np.array(scores, dtype=float).reshape(len(records), len(items))
-
-
-def _read_long(table, item_map, scale):
-    """Rows and scores of a long-layout table, pivoted to wide."""
-    keys = _check_keys(table)
-    i_item, i_score = table.column("item"), table.column("score")
-    mapped = set(item_map.items)
-    rows, answers, items = {}, {}, []
-    for cells, line in zip(table.rows, table.lines):
-        item = cells[i_item]
-        if item not in mapped:
-            raise InputError(
-                where(table.path, line, "item")
-                + f"item {item!r} is not in the item map {item_map.path}"
-            )
-        key = tuple(cells[k] for k in keys)
-        if (key, item) in answers:
-            raise InputError(
-                where(table.path, line, "item") + f"{_describe(key)} answered {item!r} "
-                f"already on row {answers[(key, item)][1]}"
-            )
-        if item not in items:
-            items.append(item)
-        rows.setdefault(key, line)
-        answers[(key, item)] = (_parse_score(cells[i_score], table.path, line, "score", scale),
-                                line)
-    records = list(rows.items())
-    scores = np.full((len(records), len(items)), np.nan)
+    unknown = ~np.isin(names, list(mapped))
+    if unknown.any():
+        row = int(np.argmax(unknown))
+        raise InputError(where(table.path, int(table.lines[row]), "item")
+                         + f"item {names[row]!r} is not in the item map {item_map.path}")
+    values, _ = convert_columns(table, [i_score], scale=scale, labels=labels)
+    key_codes = [factorize(k)[0] for k in keys]
+    combined = (key_codes[0] * (key_codes[1].max() + 1) + key_codes[1]) * (
+        key_codes[2].max() + 1) + key_codes[2]
+    groups, first, group = np.unique(combined, return_index=True, return_inverse=True)
+    group = group.ravel()
+    items = [item for item in item_map.items if item in set(names.tolist())]
     column = {item: j for j, item in enumerate(items)}
-    index = {key: i for i, (key, _) in enumerate(records)}
-    for (key, item), (value, _) in answers.items():
-        scores[index[key], column[item]] = value
-    return records, items, scores
+    item_code = np.array([column[n] for n in names.tolist()], dtype=np.intp)
+    cell = group * len(items) + item_code
+    order = np.argsort(cell, kind="stable")
+    repeated = np.flatnonzero(cell[order][1:] == cell[order][:-1])
+    if repeated.size:
+        a, b = sorted((int(order[repeated[0]]), int(order[repeated[0] + 1])))
+        raise InputError(where(table.path, int(table.lines[b]), "item")
+                         + f"{_describe([k[b].decode() for k in keys])} answered "
+                         f"{names[b]!r} already on row {int(table.lines[a])}")
+    scores = np.full((groups.size, len(items)), np.nan)
+    scores[group, item_code] = values[:, 0]
+    return [k[first] for k in keys], items, scores, table.lines[first]
 
 
 def _describe(key):
-    """Human-readable student × term × phase."""
-    return f"student {key[0]!r}, term {key[1]!r}, phase {key[2]!r}"
+    """Human-readable student x term x phase."""
+    return f"student {str(key[0])!r}, term {str(key[1])!r}, phase {str(key[2])!r}"
 
 
-def load_survey(path, items, *, scale=(1, 5), phases=None):
-    """Read and validate a survey file in the wide or the long layout.
+DUPLICATES = ("error", "first", "last")
+"""What ``load_survey(duplicates=...)`` does with a repeated student x term x phase."""
+
+
+def _resolve_duplicates(codes, files, lines, student, term, phase, paths, duplicates):
+    """Rows to keep and the dropped rows' descriptions; raise for ``"error"``."""
+    key = (codes[0] * (codes[1].max() + 1) + codes[1]) * (codes[2].max() + 1) + codes[2]
+    order = np.argsort(key, kind="stable")         # file order within equal keys
+    same = key[order][1:] == key[order][:-1]
+    if not same.any():
+        return None, []
+    if duplicates == "error":
+        i = int(np.flatnonzero(same)[0])
+        a, b = int(order[i]), int(order[i + 1])
+        first = f"row {int(lines[a])}" + ("" if files[a] == files[b]
+                                          else f" of {paths[files[a]]}")
+        raise InputError(where(paths[files[b]], int(lines[b]), "student_id")
+                         + f"{_describe((student[b], term[b], phase[b]))} is repeated (first "
+                         f"on {first}; --duplicates first|last keeps one)")
+    start = np.concatenate([[True], ~same])       # first of each run of equal keys
+    stop = np.concatenate([~same, [True]])        # last of each run
+    kept = order[start if duplicates == "first" else stop]
+    keep = np.zeros(key.size, dtype=bool)
+    keep[kept] = True
+    dropped = [(str(student[r]), str(term[r]),
+                f"row {int(lines[r])} of {paths[files[r]]} dropped: same student, term and "
+                f"phase {phase[r]!r} as a kept row (--duplicates {duplicates})")
+               for r in np.flatnonzero(~keep).tolist()]
+    return keep, dropped
+
+
+def load_survey(path, items, *, scale=(1, 5), phases=None, term=None, phase=None,
+                labels=None, duplicates="error", id_column=None, term_column=None,
+                phase_column=None, strict_columns=False):
+    """Read and validate one or more survey files (wide or long layout, or an export).
 
     Parameters
     ----------
-    path : str or os.PathLike
-        Survey CSV. The layout is long if the header has ``item`` and ``score`` columns.
+    path : str or os.PathLike, or a list of them
+        Survey CSV file(s); several files are stacked (e.g. a pre and a post export). A file's
+        layout is long if its header has ``item`` and ``score`` columns.
     items : ItemMap or str or os.PathLike
         The item → goal map, or the path of its CSV (see :func:`load_items`).
     scale : tuple of float, optional
         Lowest and highest possible score ``[points]``; default (1, 5).
     phases : sequence of str, optional
-        Phases in time order. By default ``pre``/``mid``/``post`` (and ``start``/``middle``/
-        ``end``) are put in that order, other names in order of first appearance.
+        Phases in time order. By default known names are put in order by meaning
+        (:func:`assessment.phases.order_phases`); unknown names are an error.
+    term : str, optional
+        The term of every row, for files without a term column.
+    phase : str or list of str, optional
+        The phase of every row of the file (one per file), for exports without a phase
+        column.
+    labels : str or os.PathLike or dict, optional
+        Text answer → score (a ``label, value`` CSV, see :func:`assessment.answers.
+        load_labels`); default the built-in 5-point scales.
+    duplicates : {"error", "first", "last"}, optional
+        A repeated student x term x phase is an error (default), or the first or the last row
+        is kept, the others listed as dropped.
+    id_column, term_column, phase_column : str, optional
+        Names of the key columns when they are not among the known aliases
+        (:mod:`assessment.columns`).
+    strict_columns : bool, optional
+        Refuse columns that are neither keys nor mapped items (default: leave them out, with
+        a note naming them).
 
     Returns
     -------
@@ -258,9 +307,9 @@ def load_survey(path, items, *, scale=(1, 5), phases=None):
     Raises
     ------
     InputError
-        Empty file, missing column, a score that is not a number or outside ``scale``, a
-        repeated student × term × phase, an item absent from the map, a phase not in
-        ``phases``, or fewer than two phases.
+        Naming file, row and column: empty file, missing column, an answer that is not a
+        number, a missing mark or a known label, a score outside ``scale``, a repeated
+        student x term x phase, phase names whose order is not known, fewer than two phases.
 
     Examples
     --------
@@ -273,42 +322,75 @@ def load_survey(path, items, *, scale=(1, 5), phases=None):
     >>> load_survey(os.path.join(d, "s.csv"), os.path.join(d, "i.csv"))
     Traceback (most recent call last):
     ...
-    assessment.errors.InputError: ...s.csv, row 4, column Q2: score 'x' is not a number
+    assessment.errors.InputError: ...s.csv, row 4, column Q2: answer 'x' is not a number nor \
+a label of the 5-point agreement or frequency scales; give --labels FILE (columns label, value)
     """
+    if duplicates not in DUPLICATES:
+        raise InputError(f"duplicates must be one of {', '.join(DUPLICATES)}; got {duplicates!r}")
     item_map = items if isinstance(items, ItemMap) else load_items(items)
-    table = read_csv(path)
-    if not table.rows:
-        raise InputError(where(table.path) + "the file has a header but no rows")
-    reader = _read_long if {"item", "score"} <= set(table.header) else _read_wide
-    records, item_names, scores = reader(table, item_map, scale)
-    seen = {}
-    for key, line in records:
-        if key in seen:
-            raise InputError(
-                where(table.path, line, "student_id")
-                + f"{_describe(key)} is repeated (first on row {seen[key]})"
-            )
-        if not all(key):
-            empty = KEY_COLUMNS[[bool(k) for k in key].index(False)]
-            raise InputError(where(table.path, line, empty) + "empty key cell")
-        seen[key] = line
-    keys = np.array([key for key, _ in records], dtype=str).reshape(len(records), 3)
-    names = list(dict.fromkeys(keys[:, 2]))
-    ordered = _order_phases(names, phases)
-    for key, line in records:
-        if key[2] not in ordered:
-            raise InputError(
-                where(table.path, line, "phase")
-                + f"phase {key[2]!r} is not one of {', '.join(ordered)}"
-            )
-    survey = survey_from_arrays(keys[:, 0], keys[:, 1], keys[:, 2], item_names, scores,
-                                item_map, phases=ordered, path=table.path, scale=scale)
-    survey.notes = list(table.notes)
+    paths = [os.fspath(p) for p in (path if isinstance(path, (list, tuple)) else [path])]
+    per_file = phase if isinstance(phase, (list, tuple)) else [phase] * len(paths)
+    if len(per_file) != len(paths):
+        raise InputError(f"--phase is given {len(per_file)} time(s) for {len(paths)} survey "
+                         "file(s); give one per file, in the order of the files")
+    if labels is not None and not isinstance(labels, dict):
+        labels = load_labels(labels)
+    scale = tuple(float(v) for v in scale)
+    options = {"id_column": id_column, "term_column": term_column,
+               "phase_column": phase_column, "strict": strict_columns}
+    parts = [_read_file(p, item_map, scale=scale, labels=labels, term=term, phase=ph,
+                        options=options) for p, ph in zip(paths, per_file)]
+    names = [i for i in item_map.items if any(i in part[1] for part in parts)]
+    column = {item: j for j, item in enumerate(names)}
+    blocks, files, notes = [], [], []
+    for f, (keys, its, scores, lines, more) in enumerate(parts):
+        if its == names:
+            blocks.append(scores)
+        else:
+            block = np.full((scores.shape[0], len(names)), np.nan)
+            block[:, [column[i] for i in its]] = scores
+            blocks.append(block)
+        files.append(np.full(scores.shape[0], f, dtype=np.int32))
+        notes += more
+    scores = blocks[0] if len(blocks) == 1 else np.concatenate(blocks)
+    keys = [np.concatenate([part[0][k] for part in parts]) for k in range(3)]
+    files = np.concatenate(files)
+    lines = np.concatenate([part[3] for part in parts])
+    codes, distinct = zip(*(factorize(k) for k in keys))
+    text = [np.char.decode(d, "utf-8") for d in distinct]
+    student, term_, phase_ = (t[c] for t, c in zip(text, codes))
+    keep, dropped = _resolve_duplicates(codes, files, lines, student, term_, phase_, paths,
+                                        duplicates)
+    if keep is not None:
+        scores, student, term_, phase_, files, lines = (
+            a[keep] for a in (scores, student, term_, phase_, files, lines))
+        codes = [c[keep] for c in codes]
+        notes.append(f"{len(dropped)} repeated row(s) dropped (--duplicates {duplicates}); "
+                     "listed with the excluded students")
+    first_seen = np.unique(codes[2], return_index=True)[1]
+    found = [str(text[2][codes[2][i]]) for i in np.sort(first_seen)]
+    ordered = order_phases(found, phases, path=", ".join(paths))
+    survey = survey_from_arrays(student, term_, phase_, names, scores, item_map,
+                                phases=ordered, path=", ".join(paths), scale=scale,
+                                codes=_row_codes(codes, text, ordered))
+    survey.notes[:0] = notes
+    survey.dropped = dropped
+    survey.row_file, survey.row_line, survey.files = files, lines, paths
     return survey
 
 
+def _row_codes(codes, text, ordered):
+    """Survey codes from factorized keys: terms by first appearance, phases in time order."""
+    firsts = np.unique(codes[1], return_index=True)[1]
+    term_rank = np.empty(firsts.size, dtype=np.intp)
+    term_rank[np.argsort(firsts, kind="stable")] = np.arange(firsts.size)
+    position = {name: j for j, name in enumerate(ordered)}
+    phase_rank = np.array([position[str(name)] for name in text[2]], dtype=np.intp)
+    return {"student": codes[0], "term": term_rank[codes[1]], "phase": phase_rank[codes[2]]}
+
+
 def survey_from_arrays(student, term, phase, items, scores, item_map, *, phases=None,
-                       path="<arrays>", scale=(1, 5)):
+                       path="<arrays>", scale=(1, 5), codes=None):
     """Build a :class:`Survey` from arrays already in memory (no file).
 
     Parameters
@@ -327,16 +409,21 @@ def survey_from_arrays(student, term, phase, items, scores, item_map, *, phases=
         Name used in messages.
     scale : tuple of float, optional
         Lowest and highest possible score ``[points]`` (not checked here); default (1, 5).
+    codes : dict, optional
+        ``{"student", "term", "phase"}`` integer codes of the rows, as :attr:`Survey.codes`
+        (:func:`load_survey` has them already); default: computed here.
 
     Returns
     -------
     Survey
-        Keys and scores, not copied.
+        Keys and scores, not copied. A goal none of whose items is present is named in
+        :attr:`Survey.notes`.
 
     Raises
     ------
     InputError
-        Fewer than two phases, or an item absent from the map.
+        Fewer than two phases, phase names whose order is not known (without ``phases``),
+        or an item absent from the map.
 
     Examples
     --------
@@ -349,23 +436,35 @@ def survey_from_arrays(student, term, phase, items, scores, item_map, *, phases=
         item_map = ItemMap(dict(item_map))
     student, term, phase = (np.asarray(a, dtype=str) for a in (student, term, phase))
     scores = np.asarray(scores, dtype=float)
+    notes = []
     missing = [item for item in item_map.items if item not in items]
     if missing:
-        log.warning("%s: mapped items absent from the survey: %s", path, ", ".join(missing))
+        notes.append(f"{path}: mapped item(s) absent from the survey: {', '.join(missing)}")
+    for goal, its in item_map.goals.items():
+        if not any(item in items for item in its):
+            notes.append(f"goal {goal!r}: none of its items ({', '.join(its)}) is in {path}; "
+                         "left out of the analysis")
     unmapped = set(items) - set(item_map.items)
     if unmapped:
         raise InputError(where(path, 1) + f"items not in the map: {', '.join(sorted(unmapped))}")
-    ordered = _order_phases(list(dict.fromkeys(phase.tolist())), phases)
+    if codes is None:
+        ordered = order_phases(list(dict.fromkeys(phase.tolist())), phases, path=path)
+    else:
+        ordered = list(phases)
     if len(ordered) < 2:
         raise InputError(
             where(path, column="phase")
             + f"need at least two phases (e.g. pre and post); found {', '.join(ordered)}"
         )
-    terms = list(dict.fromkeys(term.tolist()))
-    codes = {"student": np.unique(student, return_inverse=True)[1].ravel(),
-             "term": _codes(term, terms), "phase": _codes(phase, ordered)}
+    if codes is None:
+        terms = list(dict.fromkeys(term.tolist()))
+        codes = {"student": np.unique(student, return_inverse=True)[1].ravel(),
+                 "term": _codes(term, terms), "phase": _codes(phase, ordered)}
+    else:
+        firsts = np.unique(codes["term"], return_index=True)[1]
+        terms = [str(term[i]) for i in firsts]
     return Survey(student, term, phase, list(items), scores, item_map, ordered, terms, path,
-                  tuple(float(v) for v in scale), codes=codes)
+                  tuple(float(v) for v in scale), notes, codes=codes)
 
 
 def _codes(values, names):

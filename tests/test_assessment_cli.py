@@ -65,7 +65,8 @@ def test_bad_input_exits_2_with_one_line(tmp_path, capsys):
                  "--out", str(tmp_path / "o")])
     err = capsys.readouterr().err.strip().splitlines()
     assert code == 2 and len(err) == 1
-    assert err[0].endswith("s.csv, row 2, column Q1: score 'x' is not a number")
+    assert err[0].startswith(f"assessment: error: {bad}, row 2, column Q1: answer 'x' is not a "
+                             "number nor a label")
 
 
 def test_never_overwrites_an_input_file(tmp_path, capsys):

@@ -47,16 +47,16 @@ def test_long_layout_gives_the_same_survey(files, tmp_path):
 
 @pytest.mark.parametrize("edit,message", [
     (lambda t: t.replace("s2,F08,pre,2,2,3", "s2,F08,pre,2,x,3"),
-     r"survey.csv, row 4, column Q2: score 'x' is not a number"),
+     r"survey.csv, row 4, column Q2: answer 'x' is not a number nor a label"),
     (lambda t: t.replace("s2,F08,pre,2,2,3", "s2,F08,pre,2,7,3"),
      r"survey.csv, row 4, column Q2: score '7' is outside the scale \[1, 5\]"),
     (lambda t: t.replace("s2,F08,pre,2,2,3", "s2,F08,pre,2,0,3"),
      r"row 4, column Q2: score '0' is outside"),
     (lambda t: t.replace("s2,F08,post,3,4,3", "s1,F08,pre,3,4,3"),
      r"row 5, column student_id: student 's1', term 'F08', phase 'pre' is repeated "
-     r"\(first on row 2\)"),
+     r"\(first on row 2; --duplicates first\|last keeps one\)"),
     (lambda t: t.replace("student_id,", "sid,"), r"row 1: missing column 'student_id'"),
-    (lambda t: t.replace(",Q3\n", ",Q9\n"), r"row 1, column Q9: item 'Q9' is not in the item map"),
+    (lambda t: t.replace("Q1,Q2,Q3", "Q7,Q8,Q9"), r"row 1: no column is an item of"),
     (lambda t: t.replace("s3,F08,pre,4,3,3", "s3,F08,pre,4,3"), r"row 6: 5 cells"),
     (lambda t: "", r"survey.csv: the file is empty"),
     (lambda t: t.splitlines()[0] + "\n", r"header but no rows"),
@@ -106,7 +106,7 @@ def test_phase_order_pre_mid_post_and_explicit(files):
     text = GOOD.replace("post", "mid") + GOOD.splitlines()[2].replace("post", "zz") + "\n"
     s = load_survey(*files(text), phases=["pre", "mid", "zz"])
     assert s.phases == ["pre", "mid", "zz"]
-    with pytest.raises(ValueError, match=r"column phase: phase 'zz' is not one of pre, mid"):
+    with pytest.raises(ValueError, match=r"column phase: phase 'zz' is not one of --phases pre, mid"):
         load_survey(*files(text), phases=["pre", "mid"])
     text = GOOD.replace("s1,F08,post", "s1,F08,mid")
     assert load_survey(*files(text)).phases == ["pre", "mid", "post"]

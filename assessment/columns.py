@@ -1,0 +1,201 @@
+"""Which columns of a survey export are the student, the term, the phase and the items.
+
+One job: look at a :class:`~assessment.table.Table`'s header and say which column is which, as
+the exports of Google Forms, Qualtrics and Canvas name them (``docs/assessment.md`` lists the
+layouts), and which columns are left out. Columns not in the item map (a timestamp, an e-mail
+used as the id, Qualtrics' metadata, Canvas's points columns) are left out with a note naming
+them, or refused with ``strict``.
+"""
+
+import re
+from dataclasses import dataclass
+
+import numpy as np
+
+from .errors import InputError, where
+
+__all__ = ["ID_ALIASES", "TERM_ALIASES", "PHASE_ALIASES", "Layout", "find_layout",
+           "factorize"]
+
+ID_ALIASES = ("student_id", "student id", "studentid", "student", "id", "sis_id",
+              "sis user id", "email address", "email", "username", "recipientemail",
+              "externalreference", "externaldatareference")
+"""Names (case-insensitive) taken as the student id column, the first present wins (Canvas
+``id`` before ``sis_id``; Google Forms ``Email Address``; Qualtrics ``RecipientEmail``)."""
+
+TERM_ALIASES = ("term", "semester")
+"""Names taken as the term column."""
+
+PHASE_ALIASES = ("phase", "wave", "occasion")
+"""Names taken as the phase column."""
+
+_CANVAS_QUESTION = re.compile(r"^(\d+): ")
+
+
+@dataclass
+class Layout:
+    """Where the keys and the items of one table are.
+
+    Attributes
+    ----------
+    key : dict of str to int or None
+        Column index of ``student_id``, ``term`` and ``phase`` (``None``: given as a constant).
+    items : dict of str to int
+        Item name of the map → column index.
+    long : bool
+        Long layout (``item`` and ``score`` columns) instead of wide.
+    left_out : list of str
+        Columns neither key nor mapped item.
+    notes : list of str
+        Which alias was taken for a key, which columns were left out.
+    """
+
+    key: dict
+    items: dict
+    long: bool
+    left_out: list
+    notes: list
+
+
+def _lookup(header, explicit, aliases, path, what, option):
+    """Index of a key column: the one named by the option, else the first alias present."""
+    if explicit is not None:
+        if explicit not in header:
+            raise InputError(where(path, 1) + f"no column {explicit!r} (given by {option}); "
+                             f"columns are: {', '.join(header)}")
+        return header.index(explicit), None
+    lower = [h.lower() for h in header]
+    for alias in aliases:
+        if alias in lower:
+            j = lower.index(alias)
+            note = None if header[j] == what else f"{path}: {what} from column {header[j]!r}"
+            return j, note
+    return None, None
+
+
+def _item_of(name, mapped):
+    """The mapped item a header names: itself, or a Canvas ``"12345: question text"``."""
+    if name in mapped:
+        return name
+    match = _CANVAS_QUESTION.match(name)
+    if match and match.group(1) in mapped:
+        return match.group(1)
+    return None
+
+
+def find_layout(table, item_map, *, id_column=None, term_column=None, phase_column=None,
+                term_given=False, phase_given=False, strict=False):
+    """Find the key and item columns of a table.
+
+    Parameters
+    ----------
+    table : Table
+        The survey file.
+    item_map : ItemMap
+        Items to look for.
+    id_column, term_column, phase_column : str, optional
+        Column names given by the user (``--id-column`` …); default: the first alias of
+        :data:`ID_ALIASES`, :data:`TERM_ALIASES`, :data:`PHASE_ALIASES` present.
+    term_given, phase_given : bool, optional
+        The term (phase) is given as a constant for the whole file (``--term``, ``--phase``),
+        so the file must not have such a column.
+    strict : bool, optional
+        Refuse a column that is neither a key nor a mapped item (default: leave it out with a
+        note).
+
+    Returns
+    -------
+    Layout
+        Column positions and notes.
+
+    Raises
+    ------
+    InputError
+        A key column is missing (with the option to pass), is given twice, an item appears in
+        two columns, no mapped item is present, or (``strict``) a column is not in the map.
+    """
+    header, path = table.header, table.path
+    notes, key = [], {}
+    for what, explicit, aliases, given, option in (
+            ("student_id", id_column, ID_ALIASES, False, "--id-column"),
+            ("term", term_column, TERM_ALIASES, term_given, "--term-column"),
+            ("phase", phase_column, PHASE_ALIASES, phase_given, "--phase-column")):
+        j, note = _lookup(header, explicit, aliases, path, what, option)
+        if given:
+            if j is not None and explicit is None and header[j].lower() == what:
+                raise InputError(where(path, 1, header[j]) + f"the file has a {what} column, "
+                                 f"and --{what} gives one too: drop --{what}")
+            key[what] = None
+            continue
+        if j is None:
+            hint = f"--{what} VALUE for the whole file, or " if what != "student_id" else ""
+            raise InputError(where(path, 1) + f"missing column {what!r} (give {hint}"
+                             f"{option} NAME; columns are: {', '.join(header)})")
+        if note:
+            notes.append(note)
+        key[what] = j
+    long = {"item", "score"} <= set(header)
+    mapped = set(item_map.items)
+    items, left_out = {}, []
+    used = {j for j in key.values() if j is not None}
+    for j, name in enumerate(header):
+        if j in used or (long and name in ("item", "score")):
+            continue
+        item = None if long else _item_of(name, mapped)
+        if item is None:
+            left_out.append(name)
+            continue
+        if item in items:
+            raise InputError(where(path, 1, name) + f"item {item!r} is also column "
+                             f"{items[item] + 1} ({header[items[item]]!r})")
+        items[item] = j
+    if left_out and strict:
+        raise InputError(where(path, 1, left_out[0]) + f"column {left_out[0]!r} is not in the "
+                         f"item map {item_map.path} (--strict-columns)")
+    if left_out:
+        notes.append(f"{path}: left out {len(left_out)} column(s) not in the item map: "
+                     + ", ".join(left_out))
+    if not long and not items:
+        raise InputError(where(path, 1) + f"no column is an item of {item_map.path} (items "
+                         f"are: {', '.join(item_map.items[:8])}{' …' if len(mapped) > 8 else ''})")
+    return Layout(key, items, long, left_out, notes)
+
+
+def factorize(column):
+    """Integer codes of a byte column, equal cells equal codes, and the distinct cells.
+
+    Parameters
+    ----------
+    column : numpy.ndarray of dtype S
+        Cells.
+
+    Returns
+    -------
+    codes : numpy.ndarray of intp
+        Code of each cell, in ``range(len(distinct))``.
+    distinct : numpy.ndarray of dtype S
+        The distinct cells; ``distinct[codes]`` is ``column``.
+
+    Notes
+    -----
+    The cells are compared as 8-byte words (``uint64``), one ``np.unique`` per word, which is
+    several times faster than sorting byte strings.
+
+    Examples
+    --------
+    >>> codes, distinct = factorize(np.array([b"s10", b"s2", b"s10"]))
+    >>> distinct[codes].tolist()
+    [b's10', b's2', b's10']
+    """
+    n = column.size
+    words = -(-max(column.dtype.itemsize, 1) // 8)
+    padded = np.ascontiguousarray(column.astype(f"S{8 * words}")).view(">u8").reshape(n, words)
+    codes = np.zeros(n, dtype=np.int64)
+    for w in range(words):
+        uniq, inverse = np.unique(padded[:, w], return_inverse=True)
+        codes = codes * uniq.size + inverse.ravel()
+        if w < words - 1:
+            uniq, codes = np.unique(codes, return_inverse=True)
+            codes = codes.ravel()
+    uniq, first, codes = np.unique(codes, return_index=True, return_inverse=True)
+    return codes.ravel(), column[first]
