@@ -49,6 +49,9 @@ class Analysis:
         Top of the scale ``[points]``.
     scores : list of GoalScores
         The paired scores the rows were computed from (for plots).
+    excluded : list of tuple of str
+        ``(student_id, term, reason)`` of every student left out of a goal (one entry per
+        student and reason) and of every row dropped as a repeat, in term order.
     """
 
     rows: list
@@ -58,14 +61,18 @@ class Analysis:
     notes: list = field(default_factory=list)
     scale_max: float = 5.0
     scores: list = field(default_factory=list)
+    excluded: list = field(default_factory=list)
 
-    def row(self, term, goal):
+    def row(self, term, goal, *, pooled=False):
         """Return the row of ``term`` and ``goal``.
 
         Parameters
         ----------
         term, goal : str
-            Keys (use :data:`assessment.paired.POOLED` for the pooled term).
+            Keys.
+        pooled : bool, optional
+            The row of all terms pooled (then ``term`` is ignored); default False, so that a
+            term named ``pooled`` is never mistaken for it.
 
         Returns
         -------
@@ -78,7 +85,8 @@ class Analysis:
             If there is no such row.
         """
         for row in self.rows:
-            if row["term"] == term and row["goal"] == goal:
+            if row["goal"] == goal and row["pooled"] == pooled and (
+                    pooled or row["term"] == term):
                 return row
         raise KeyError((term, goal))
 
@@ -100,7 +108,8 @@ def _alpha(g, j):
 def _one(g, scale_max):
     """The statistics of one GoalScores as a row, and notes about it."""
     label = f"{g.term}, {g.goal}"
-    row = {"term": g.term, "goal": g.goal, "phases": g.phases, "n": int(g.values.shape[0]),
+    row = {"term": g.term, "pooled": g.pooled, "goal": g.goal, "phases": g.phases,
+           "n": int(g.values.shape[0]),
            "n_incomplete": g.n_incomplete, "n_missing": g.n_missing}
     notes = []
     if g.n_incomplete or g.n_missing:
@@ -179,24 +188,34 @@ def analyze_scores(scores, *, scale_max=5.0):
         row, more = _one(g, scale_max)
         rows.append(row)
         notes.extend(more)
-    terms = list(dict.fromkeys(r["term"] for r in rows))
-    for term in terms:
-        family = [r for r in rows if r["term"] == term and "p" in r]
+    families = list(dict.fromkeys((r["pooled"], r["term"]) for r in rows))
+    for key in families:
+        family = [r for r in rows if (r["pooled"], r["term"]) == key and "p" in r]
         if family:
             # p_gg = p with two phases; with more, Holm runs on the sphericity-corrected p
             for r, adjusted in zip(family, stats.holm([r["p_gg"] for r in family])):
                 r["p_holm"] = float(adjusted)
     for r in rows:
-        if r["term"] == POOLED and "p" in r:
+        if r["pooled"] and "p" in r:
             gains = [x["improvement_pct"] for x in rows
-                     if x["goal"] == r["goal"] and x["term"] != POOLED and "p" in x]
+                     if x["goal"] == r["goal"] and not x["pooled"] and "p" in x]
             r["improvement_pct"] = float(np.mean(gains))
     for note in notes:
         log.warning(note)
     phases = scores[0].phases if scores else []
     goals = list(dict.fromkeys(g.goal for g in scores))
-    return Analysis(rows, phases, [t for t in terms if t != POOLED], goals, notes, scale_max,
-                    list(scores))
+    terms = [term for pooled, term in families if not pooled]
+    return Analysis(rows, phases, terms, goals, notes, scale_max, list(scores),
+                    _excluded(scores))
+
+
+def _excluded(scores):
+    """Every ``(student_id, term, reason)`` of the terms' scores, each once, in term order."""
+    seen = {}
+    for g in scores:
+        for student, reason in (g.excluded or []) if not g.pooled else []:
+            seen.setdefault((g.term, student, reason), None)
+    return [(student, term, reason) for term, student, reason in seen]
 
 
 def analyze(survey, *, scale_max=None):
@@ -227,6 +246,7 @@ def analyze(survey, *, scale_max=None):
     result = analyze_scores(goal_scores(survey),
                             scale_max=survey.scale[1] if scale_max is None else scale_max)
     result.notes[:0] = list(survey.notes)
+    result.excluded += list(survey.dropped)
     return result
 
 
@@ -263,11 +283,11 @@ def to_json_dict(analysis):
     >>> d["terms"][0]["goals"][0]["F"], d["pooled"]   # same gain for all: F infinite
     (None, None)
     """
-    def term_dict(term):
+    def term_dict(term, pooled=False):
         goals = [{key: _clean(r.get(key)) for key in JSON_FIELDS}
-                 for r in analysis.rows if r["term"] == term]
+                 for r in analysis.rows if r["pooled"] == pooled and (pooled or r["term"] == term)]
         return {"term": term, "goals": goals}
 
-    pooled = any(r["term"] == POOLED for r in analysis.rows)
+    pooled = any(r["pooled"] for r in analysis.rows)
     return {"terms": [term_dict(t) for t in analysis.terms],
-            "pooled": term_dict(POOLED) if pooled else None}
+            "pooled": term_dict(POOLED, True) if pooled else None}

@@ -31,11 +31,27 @@ def build_parser():
     parser.add_argument("-q", "--quiet", action="store_true", help="only errors on stderr")
     sub = parser.add_subparsers(dest="command", required=True)
     rep = sub.add_parser("report", help="tables, plots, report.md and report.json from a survey")
-    rep.add_argument("survey", help="survey CSV (wide or long layout)")
+    rep.add_argument("survey", nargs="+",
+                     help="survey CSV(s): wide or long layout, or Google Forms, Qualtrics or "
+                          "Canvas exports (several files are stacked, e.g. pre and post)")
     rep.add_argument("--items", required=True, help="item → goal map CSV (columns item, goal)")
     rep.add_argument("--out", required=True, help="output folder")
     rep.add_argument("--phases", help="phases in time order, comma-separated (e.g. pre,mid,post)")
     rep.add_argument("--scale", default="1,5", help="lowest,highest score (default 1,5)")
+    rep.add_argument("--term", help="term of every row, for files without a term column")
+    rep.add_argument("--phase", action="append",
+                     help="phase of every row of a file without a phase column; once per "
+                          "survey file, in the same order")
+    rep.add_argument("--labels", help="text answer → score CSV (columns label, value)")
+    rep.add_argument("--duplicates", choices=("error", "first", "last"), default="error",
+                     help="a repeated student × term × phase: error (default), or keep the "
+                          "first or the last row")
+    rep.add_argument("--id-column", help="column of the student id (default: student_id, "
+                                         "id, Email Address, … see docs)")
+    rep.add_argument("--term-column", help="column of the term (default: term, semester)")
+    rep.add_argument("--phase-column", help="column of the phase (default: phase, wave)")
+    rep.add_argument("--strict-columns", action="store_true",
+                     help="refuse columns that are neither keys nor mapped items")
     chk = sub.add_parser("check", help="which df2 reproduce each published (F, p) pair")
     chk.add_argument("table", help="CSV with columns term, goal, F, p and optionally df1")
     chk.add_argument("--max-df2", type=int, default=10_000, help="largest df2 tried")
@@ -65,9 +81,14 @@ def _report(args):
     from .survey import load_survey
 
     phases = [p.strip() for p in args.phases.split(",")] if args.phases else None
-    survey = load_survey(args.survey, args.items, scale=_scale(args.scale), phases=phases)
+    survey = load_survey(args.survey, args.items, scale=_scale(args.scale), phases=phases,
+                         term=args.term, phase=args.phase, labels=args.labels,
+                         duplicates=args.duplicates, id_column=args.id_column,
+                         term_column=args.term_column, phase_column=args.phase_column,
+                         strict_columns=args.strict_columns)
     analysis = analyze(survey)
-    files = write_report(analysis, args.out, inputs=[args.survey, args.items])
+    inputs = [*args.survey, args.items] + ([args.labels] if args.labels else [])
+    files = write_report(analysis, args.out, inputs=inputs)
     print(f"wrote {len(files)} files to {args.out} (summary: {files[-2]})")
     return 0
 

@@ -16,7 +16,8 @@ __all__ = ["GoalScores", "goal_scores", "POOLED"]
 log = logging.getLogger(__name__)
 
 POOLED = "pooled"
-"""Term label of the analysis that stacks all terms."""
+"""Term label of the analysis that stacks all terms (told apart from a term of that name by
+:attr:`GoalScores.pooled`, never by the label)."""
 
 
 @dataclass
@@ -42,6 +43,11 @@ class GoalScores:
     item_sums : tuple of numpy.ndarray, optional
         ``(sum, sum of squares)`` of each item over the *n* students, each of shape (k, m):
         what Cronbach's α needs, so that :func:`goal_scores` need not keep ``items``.
+    excluded : list of tuple of str, optional
+        ``(student_id, reason)`` of every excluded student (empty for the pooled term, whose
+        exclusions are the terms').
+    pooled : bool, optional
+        These are all terms stacked (default False).
     """
 
     term: str
@@ -53,6 +59,20 @@ class GoalScores:
     n_incomplete: int
     n_missing: int
     item_sums: tuple = None
+    excluded: list = None
+    pooled: bool = False
+
+
+def _reasons(ids, present, answered, complete, phases, goal):
+    """``(student_id, reason)`` of the students left out of one goal of one term."""
+    out = []
+    for i in np.flatnonzero(~complete).tolist():
+        absent = [p for p, here in zip(phases, present[i]) if not here]
+        out.append((str(ids[i]), f"no answers in phase {', '.join(absent)}"))
+    for i in np.flatnonzero(complete & ~answered.all(1)).tolist():
+        gaps = [p for p, ok in zip(phases, answered[i]) if not ok]
+        out.append((str(ids[i]), f"goal {goal!r}: missing answer in phase {', '.join(gaps)}"))
+    return out
 
 
 def _groups(survey):
@@ -157,7 +177,7 @@ def goal_scores(survey, *, pooled=True, keep_items=False, item_sums=True):
         if present:
             goals[goal] = present
         else:
-            log.warning("goal %r has no item in %s: left out", goal, survey.path)
+            log.info("goal %r has no item in %s: left out", goal, survey.path)
     spans = [slice(c[0], c[-1] + 1) if c == list(range(c[0], c[-1] + 1)) else c
              for c in goals.values()]
     k, n_terms = len(survey.phases), len(survey.terms)
@@ -182,13 +202,13 @@ def goal_scores(survey, *, pooled=True, keep_items=False, item_sums=True):
             loc = group[rows] - g0
             present[loc, j] = True
             cube[loc, j] = means[rows]
-            if j == 0:    # a kept student has a row in every phase, so in the first
-                ids[loc] = survey.student[rows]
+            ids[loc] = survey.student[rows]
             blocks.append((_as_slice(rows), loc))
         complete = present.all(1)
         whole = [None] * k
         for g, (goal, span) in enumerate(zip(goals, spans)):
-            answered = ~np.isnan(cube[:, :, g]).any(1)
+            answered_each = ~np.isnan(cube[:, :, g])
+            answered = answered_each.all(1)
             keep = complete & answered
             every = bool(keep.all())
             values = cube[:, :, g] if every else cube[keep, :, g]
@@ -215,7 +235,9 @@ def goal_scores(survey, *, pooled=True, keep_items=False, item_sums=True):
                 term, goal, list(survey.phases), np.ascontiguousarray(values),
                 np.stack(items, 1) if keep_items else None, ids[keep] if not every else ids,
                 int((~complete).sum()), int((complete & ~answered).sum()),
-                (np.array(sums), np.array(squares)) if item_sums else None))
+                (np.array(sums), np.array(squares)) if item_sums else None,
+                [] if every else _reasons(ids, present, answered_each, complete,
+                                          survey.phases, goal)))
     if pooled and n_terms > 1:
         out.extend(_pool(out, goals, survey.phases))
     return out
@@ -233,5 +255,5 @@ def _pool(per_term, goals, phases):
             np.concatenate([g.students for g in parts]),
             sum(g.n_incomplete for g in parts), sum(g.n_missing for g in parts),
             (sum(g.item_sums[0] for g in parts), sum(g.item_sums[1] for g in parts))
-            if all(g.item_sums is not None for g in parts) else None))
+            if all(g.item_sums is not None for g in parts) else None, [], True))
     return pooled

@@ -25,7 +25,7 @@ _WORD_RANK = {
     "post": 2, "after": 2, "end": 2,
     "delayed": 3, "delayedpost": 3, "followup": 3, "retention": 3,
 }
-_SUFFIX = r"(test|survey|course|assessment|questionnaire|semester|term|instruction)?"
+_SUFFIX = r"(?:test|survey|course|assessment|questionnaire|semester|term|instruction|class)*"
 _PREFIXED = re.compile(rf"^(pre|post|mid){_SUFFIX}$")
 _NUMBERED = re.compile(r"^(t|time|wave|week|session|round|phase|survey)0*(\d+)$")
 

@@ -8,7 +8,9 @@ Files written in ``out``:
 ``statistics.csv``       every statistic, one row per term × goal, full precision
 ``means.png``            means with 95 % CIs per goal and term
 ``differences.png``      paired differences per goal and term
-``report.md``            one page: what was analysed, both tables, effect sizes, notes
+``excluded.csv``         every student left out (``student_id, term, reason``)
+``report.md``            one page: what was analysed, both tables, effect sizes, notes and
+                         the excluded students
 ``report.json``          the machine-readable result (keys in ``docs/assessment.md``)
 =======================  ======================================================================
 
@@ -22,7 +24,6 @@ from pathlib import Path
 
 from .analysis import to_json_dict
 from .errors import InputError, where
-from .paired import POOLED
 from .plots import plot_differences, plot_means
 from .tables import f_table, fmt, fmt_p, means_table, statistics_table, to_markdown, write_csv
 
@@ -31,7 +32,10 @@ __all__ = ["write_report", "OUTPUT_FILES", "render_summary"]
 log = logging.getLogger(__name__)
 
 OUTPUT_FILES = ("means.md", "means.csv", "f_tests.md", "f_tests.csv", "statistics.csv",
-                "means.png", "differences.png", "report.md", "report.json")
+                "excluded.csv", "means.png", "differences.png", "report.md", "report.json")
+
+EXCLUDED_SHOWN = 200
+"""Excluded students listed in ``report.md`` itself; all of them are in ``excluded.csv``."""
 """Names of the files :func:`write_report` writes."""
 
 
@@ -74,7 +78,7 @@ def render_summary(analysis, source="the survey"):
     test = (f"F(1, n − 1) of the repeated-measures ANOVA (= t² of the paired t test)" if k == 2
             else f"F({k - 1}, {k - 1}(n − 1)) of the repeated-measures ANOVA over "
                  f"{', '.join(analysis.phases)}; the Greenhouse–Geisser p is in statistics.csv")
-    pooled = [r for r in analysis.rows if r["term"] == POOLED and "improvement_pct" in r]
+    pooled = [r for r in analysis.rows if r["pooled"] and "improvement_pct" in r]
     gains = ", ".join(f"{r['goal']} {r['improvement_pct']:.1f} %" for r in pooled)
     parts = [
         "# Learning-gain report\n",
@@ -93,6 +97,15 @@ def render_summary(analysis, source="the survey"):
               "\n## Effect sizes and other tests\n", to_markdown(*_effects_table(analysis)),
               "\n![means](means.png)\n\n![differences](differences.png)\n", "\n## Notes\n"]
     parts += [f"- {note}\n" for note in analysis.notes] or ["- none\n"]
+    parts.append("\n## Excluded students\n")
+    shown = analysis.excluded[:EXCLUDED_SHOWN]
+    if shown:
+        parts.append(to_markdown(["student_id", "term", "reason"], [list(e) for e in shown]))
+        rest = len(analysis.excluded) - len(shown)
+        parts.append(f"\n… and {rest} more: every one is in excluded.csv.\n" if rest else
+                     "\nThe same list is in excluded.csv.\n")
+    else:
+        parts.append("None: every student has answers in every phase to every item.\n")
     return "\n".join(parts)
 
 
@@ -140,6 +153,8 @@ def write_report(analysis, out, *, inputs=(), source=None):
         write_csv(out / f"{stem}.csv", *table)
         written += [out / f"{stem}.md", out / f"{stem}.csv"]
     write_csv(out / "statistics.csv", *statistics_table(analysis))
+    write_csv(out / "excluded.csv", ["student_id", "term", "reason"],
+              [list(e) for e in analysis.excluded])
     plot_means(analysis, out / "means.png")
     plot_differences(analysis, out / "differences.png")
     source = source or (os.fspath(inputs[0]) if inputs else "the survey")
@@ -147,7 +162,8 @@ def write_report(analysis, out, *, inputs=(), source=None):
     with open(out / "report.json", "w", encoding="utf-8") as handle:
         json.dump(to_json_dict(analysis), handle, indent=1, allow_nan=False)
         handle.write("\n")
-    written += [out / name for name in ("statistics.csv", "means.png", "differences.png",
+    written += [out / name for name in ("statistics.csv", "excluded.csv", "means.png",
+                                        "differences.png",
                                         "report.md", "report.json")]
     log.info("wrote %d files to %s", len(written), out)
     return written

@@ -259,7 +259,7 @@ def _resolve_duplicates(codes, files, lines, student, term, phase, paths, duplic
     keep[kept] = True
     dropped = [(str(student[r]), str(term[r]),
                 f"row {int(lines[r])} of {paths[files[r]]} dropped: same student, term and "
-                f"phase {phase[r]!r} as a kept row (--duplicates {duplicates})")
+                f"phase {str(phase[r])!r} as a kept row (--duplicates {duplicates})")
                for r in np.flatnonzero(~keep).tolist()]
     return keep, dropped
 

@@ -14,7 +14,7 @@ from .paired import POOLED
 __all__ = ["means_table", "f_table", "statistics_table", "check_table_rows", "to_markdown",
            "write_csv", "fmt_p", "fmt"]
 
-_STAT_COLUMNS = ("term", "goal", "n", "n_incomplete", "n_missing", "pre_mean", "pre_sd",
+_STAT_COLUMNS = ("term", "pooled", "goal", "n", "n_incomplete", "n_missing", "pre_mean", "pre_sd",
                  "post_mean", "post_sd", "mean_diff", "ci_low", "ci_high", "F", "df1", "df2",
                  "p", "eps_gg", "p_gg", "mauchly_W", "mauchly_p", "t", "t_p", "d_z", "d_av",
                  "g_av", "wilcoxon_W", "wilcoxon_p", "wilcoxon_method", "n_zero", "p_holm",
@@ -72,9 +72,9 @@ def fmt_p(p):
 
 
 def _terms(analysis):
-    """Terms in table order, pooled last if present."""
-    pooled = [POOLED] if any(r["term"] == POOLED for r in analysis.rows) else []
-    return list(analysis.terms) + pooled
+    """``(label, pooled)`` of the terms in table order, pooled last if present."""
+    pooled = [(POOLED, True)] if any(r["pooled"] for r in analysis.rows) else []
+    return [(term, False) for term in analysis.terms] + pooled
 
 
 def means_table(analysis):
@@ -92,11 +92,11 @@ def means_table(analysis):
     """
     header = ["Term", "Phase"] + list(analysis.goals)
     rows = []
-    for term in _terms(analysis):
+    for term, pooled in _terms(analysis):
         for j, phase in enumerate(analysis.phases):
             cells = []
             for goal in analysis.goals:
-                r = analysis.row(term, goal)
+                r = analysis.row(term, goal, pooled=pooled)
                 cells.append(f"{fmt(r['means'][j])} ({fmt(r['sds'][j])})" if "means" in r else "–")
             rows.append([term, f"{phase} mean (SD)"] + cells)
     return header, rows
@@ -117,10 +117,10 @@ def f_table(analysis):
     """
     header = ["Term"] + [f"{goal} F (p)" for goal in analysis.goals] + ["n"]
     rows = []
-    for term in _terms(analysis):
+    for term, pooled in _terms(analysis):
         cells, ns = [], []
         for goal in analysis.goals:
-            r = analysis.row(term, goal)
+            r = analysis.row(term, goal, pooled=pooled)
             cells.append(f"{fmt(r.get('F'))} ({fmt_p(r.get('p'))})")
             ns.append(str(r["n"]))
         rows.append([term] + cells + [ns[0] if len(set(ns)) == 1 else "/".join(ns)])

@@ -84,7 +84,7 @@ def test_fast_goal_scores_equal_a_per_student_loop(seed, shared_ids, likert, ter
         assert g.students.tolist() == r["students"]
         assert (g.n_incomplete, g.n_missing) == (r["n_incomplete"], r["n_missing"])
         assert np.array_equal(gi.items, r["items"])
-        row = analysis.row(g.term, g.goal)
+        row = analysis.row(g.term, g.goal, pooled=g.pooled)
         for j, phase in enumerate(survey.phases):
             expected = stats.cronbach_alpha(r["items"][:, j])
             assert row["alpha"][phase] == pytest.approx(expected, rel=1e-12, abs=1e-14, nan_ok=True)

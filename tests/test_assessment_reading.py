@@ -1,0 +1,164 @@
+"""The vectorised reader, text answers and phase order: what a coordinator's file can hold."""
+
+import csv
+import io
+
+import numpy as np
+import pytest
+
+import assessment.table as table_module
+from assessment.analysis import analyze
+from assessment.answers import SCALES
+from assessment.cli import main
+from assessment.phases import order_phases
+from assessment.survey import load_survey
+from assessment.table import read_table
+
+ITEMS = "item,goal\nQ1,A\nQ2,A\nQ3,B\n"
+
+
+def write(tmp_path, survey, items=ITEMS, name="survey.csv"):
+    s, i = tmp_path / name, tmp_path / "items.csv"
+    s.write_text(survey, encoding="utf-8", newline="")
+    i.write_text(items, encoding="utf-8")
+    return s, i
+
+
+def test_unquoted_and_quoted_files_read_the_same(tmp_path, monkeypatch):
+    rng = np.random.default_rng(3)
+    lines = ["student_id,term,phase,Q1,Q2,Q3"]
+    for s in range(300):
+        for phase in ("pre", "post"):
+            cells = [str(v) if v else "" for v in rng.integers(0, 6, 3)]
+            lines.append(f" s{s} ,T{s % 3},{phase}," + ",".join(cells))
+    text = "\r\n".join(lines[:50]) + "\r\n\r\n,,,,,\r\n" + "\r\n".join(lines[50:])
+    plain = tmp_path / "plain.csv"
+    plain.write_text(text, newline="")
+    quoted = tmp_path / "quoted.csv"
+    with open(quoted, "w", newline="") as f:
+        writer = csv.writer(f, quoting=csv.QUOTE_ALL, lineterminator="\r\n")
+        for line in text.split("\r\n"):
+            writer.writerow(line.split(",") if line else [])
+    monkeypatch.setattr(table_module, "_BLOCK", 997)      # many blocks, cut mid-file
+    a, b = read_table(plain), read_table(quoted)
+    assert a.header == b.header
+    assert a.lines.tolist() == b.lines.tolist()
+    assert a.lines[48:50].tolist() == [50, 53]             # blank and comma-only lines skipped
+    for x, y in zip(a.columns, b.columns):
+        assert x.tolist() == y.tolist()
+    assert a.columns[0][0] == b"s0"                        # cells stripped
+
+
+def test_row_with_wrong_cell_count_is_named(tmp_path):
+    s, _ = write(tmp_path, "student_id,term,phase,Q1\na,T,pre,1\na,T,post\n")
+    with pytest.raises(ValueError, match=r"survey.csv, row 3: 3 cells but the header has 4"):
+        read_table(s)
+
+
+def test_text_answers_na_marks_and_decimal_numbers(tmp_path):
+    text = ("student_id,term,phase,Q1,Q2,Q3\n"
+            "a,T,pre,Strongly Disagree,N/A,3\na,T,post,AGREE,-,4.0\n"
+            "b,T,pre,neutral,n/a,\nb,T,post,strongly  agree,NA,5\n")
+    survey = load_survey(*write(tmp_path, text))
+    assert survey.scores.tolist()[0][0] == 1 and survey.scores.tolist()[3][0] == 5
+    assert np.isnan(survey.scores[:, 1]).all() and np.isnan(survey.scores[2, 2])
+    assert any("agreement scale" in note for note in survey.notes)
+
+
+def test_labels_of_two_scales_are_refused(tmp_path):
+    text = ("student_id,term,phase,Q1,Q2,Q3\n"
+            "a,T,pre,Disagree,Agree,3\na,T,post,Somewhat disagree,Agree,4\n")
+    with pytest.raises(ValueError, match=r"row 3, column Q1: answer 'Somewhat disagree' and "
+                                         r"'(Disagree|Agree)' \(row 2, column Q[12]\) belong to "
+                                         r"different scales; give --labels FILE"):
+        load_survey(*write(tmp_path, text))
+
+
+def test_unknown_label_asks_for_a_labels_file_which_then_works(tmp_path):
+    text = ("student_id,term,phase,Q1,Q2,Q3\n"
+            "a,T,pre,Not at all,A little,1\na,T,post,A lot,Prefer not to say,2\n"
+            "b,T,pre,A little,A little,1\nb,T,post,A lot,A lot,3\n")
+    s, i = write(tmp_path, text)
+    with pytest.raises(ValueError, match=r"row 2, column Q1: answer 'Not at all' is not a "
+                                         r"number nor a label .* give --labels FILE"):
+        load_survey(s, i)
+    labels = tmp_path / "labels.csv"
+    labels.write_text("label,value\nnot at all,1\na little,2\nA LOT,3\nPrefer not to say,\n")
+    survey = load_survey(s, i, labels=labels, scale=(1, 3))
+    assert survey.scores[:, 0].tolist() == [1, 3, 2, 3]
+    assert np.isnan(survey.scores[1, 1])
+
+
+def test_builtin_scales_are_five_points_each():
+    for labels in SCALES.values():
+        assert sorted(set(labels.values())) == [1, 2, 3, 4, 5]
+
+
+@pytest.mark.parametrize("names,order", [
+    (["Post-test", "Pre-test"], ["Pre-test", "Post-test"]),
+    (["post", "pre", "delayed"], ["pre", "post", "delayed"]),
+    (["AFTER", "Before"], ["Before", "AFTER"]),
+    (["Follow-up", "Baseline"], ["Baseline", "Follow-up"]),
+    (["T3", "t1", "T2"], ["t1", "T2", "T3"]),
+    (["Week 10", "week_2", "WEEK 5"], ["week_2", "WEEK 5", "Week 10"]),
+    (["post survey", "mid-semester", "pre_survey"], ["pre_survey", "mid-semester", "post survey"]),
+])
+def test_phases_ordered_by_meaning(names, order):
+    assert order_phases(names) == order
+
+
+@pytest.mark.parametrize("names,message", [
+    (["Survey A", "Survey B"], r"order in time of phases 'Survey A', 'Survey B' is not known"),
+    (["pre", "week 2"], r"mix kinds of names"),
+    (["pre", "Before", "post"], r"phases 'pre' and 'Before' have the same place in time"),
+])
+def test_phases_of_unknown_order_are_refused(names, message):
+    with pytest.raises(ValueError, match=message):
+        order_phases(names)
+
+
+def test_post_rows_first_still_give_the_gain_its_sign(tmp_path):
+    # the silent wrong result of the issue: post rows first, names unknown to the old rule
+    text = ("student_id,term,phase,Q1,Q2,Q3\n"
+            "a,T,Post-test,5,5,5\nb,T,Post-test,4,5,4\nc,T,Post-test,5,4,4\n"
+            "a,T,Pre-test,2,3,2\nb,T,Pre-test,3,3,3\nc,T,Pre-test,2,2,3\n")
+    row = analyze(load_survey(*write(tmp_path, text))).row("T", "A")
+    assert row["mean_diff"] == pytest.approx(np.mean([5, 4.5, 4.5]) - np.mean([2.5, 3, 2]))
+    assert row["mean_diff"] > 0
+
+
+def test_cli_names_unknown_phases_and_the_option(tmp_path, capsys):
+    text = "student_id,term,phase,Q1\na,T,second,5\na,T,first,2\n"
+    s, i = write(tmp_path, text, items="item,goal\nQ1,A\n")
+    code = main(["report", str(s), "--items", str(i), "--out", str(tmp_path / "o")])
+    err = capsys.readouterr().err.strip()
+    assert code == 2 and "\n" not in err
+    assert "phases 'second', 'first' is not known" in err and '--phases "second,first"' in err
+
+
+def test_term_given_for_a_file_without_term_column(tmp_path):
+    text = "student_id,phase,Q1,Q2,Q3\na,pre,1,2,3\na,post,3,3,3\nb,pre,2,2,2\nb,post,4,4,4\n"
+    survey = load_survey(*write(tmp_path, text), term="Fall 2024")
+    assert survey.terms == ["Fall 2024"]
+    with pytest.raises(ValueError, match=r"missing column 'term' \(give --term VALUE"):
+        load_survey(*write(tmp_path, text))
+
+
+def test_term_named_pooled_does_not_collide_with_the_pooled_block(tmp_path):
+    lines = ["student_id,term,phase,Q1,Q2,Q3"]
+    rng = np.random.default_rng(1)
+    for term in ("pooled", "Fall"):
+        for s in range(6):
+            lines += [f"s{s},{term},pre," + ",".join(map(str, rng.integers(1, 4, 3))),
+                      f"s{s},{term},post," + ",".join(map(str, rng.integers(3, 6, 3)))]
+    a = analyze(load_survey(*write(tmp_path, "\n".join(lines) + "\n")))
+    term_row, pooled_row = a.row("pooled", "A"), a.row("pooled", "A", pooled=True)
+    assert (term_row["n"], pooled_row["n"]) == (6, 12)
+    assert a.terms == ["pooled", "Fall"]
+
+
+def test_goal_without_items_is_a_note(tmp_path):
+    text = "student_id,term,phase,Q1,Q2\na,T,pre,1,2\na,T,post,3,3\nb,T,pre,2,2\nb,T,post,4,4\n"
+    a = analyze(load_survey(*write(tmp_path, text)))
+    assert a.goals == ["A"]
+    assert any("goal 'B': none of its items (Q3)" in note for note in a.notes)
