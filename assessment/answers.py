@@ -98,16 +98,31 @@ def _number(text):
         return None
 
 
-def _distinct(col):
-    """Distinct cells of a byte column and the index of each cell among them."""
-    if col.dtype.itemsize == 1:         # one-character cells: a bincount, no sort
-        codes = col.view(np.uint8)
-        present = np.flatnonzero(np.bincount(codes, minlength=256))
-        lookup = np.zeros(256, dtype=np.intp)
-        lookup[present] = np.arange(present.size)
-        return [bytes([b]) if b else b"" for b in present.tolist()], lookup[codes]
-    uniq, inverse = np.unique(col, return_inverse=True)
-    return uniq.tolist(), inverse.ravel()
+class _Distinct:
+    """The distinct cells of a byte column, and which rows hold each.
+
+    Attributes
+    ----------
+    cells : list of bytes
+        The distinct cells.
+    codes : numpy.ndarray
+        One code per row: for one-byte cells the byte itself (a bincount finds the distinct
+        ones, no sort), else the index into :attr:`cells` (``np.unique``).
+    """
+
+    def __init__(self, col):
+        if col.dtype.itemsize == 1:
+            self.codes = col.view(np.uint8)
+            self._ids = np.flatnonzero(np.bincount(self.codes, minlength=256))
+            self.cells = [bytes([b]) if b else b"" for b in self._ids.tolist()]
+        else:
+            uniq, inverse = np.unique(col, return_inverse=True)
+            self.cells, self.codes = uniq.tolist(), inverse.ravel()
+            self._ids = np.arange(len(self.cells))
+
+    def first_row(self, k):
+        """Index of the first row holding distinct cell ``k``."""
+        return int(np.argmax(self.codes == self._ids[k]))
 
 
 def convert_columns(table, columns, *, scale=(1.0, 5.0), labels=None):
@@ -143,58 +158,87 @@ def convert_columns(table, columns, *, scale=(1.0, 5.0), labels=None):
     out = np.empty((rows, len(columns)))
     parsed, texts = [], {}
     for j, c in enumerate(columns):
-        uniq, inverse = _distinct(table.columns[c])
+        distinct = _Distinct(table.columns[c])
+        uniq = distinct.cells
         values = []
         for k, raw in enumerate(uniq):
             text = raw.decode("utf-8")
             key = _key(text)
             number = _number(text) if key not in MISSING else math.nan
             if number is None and (labels is None or key not in labels):
-                texts.setdefault(key, (c, inverse, k, text))
+                texts.setdefault(key, (c, distinct, k, text))
             values.append(number)
-        parsed.append((c, uniq, inverse, values))
+        parsed.append((c, distinct, values))
     used = None
     if labels is None and texts:
         used = _choose_scale(table, texts, scale)
     mapping = labels if labels is not None else SCALES.get(used, {})
-    for j, (c, uniq, inverse, values) in enumerate(parsed):
+    tables, others = {}, []
+    for j, (c, distinct, values) in enumerate(parsed):
+        column, uniq = table.columns[c], distinct.cells
         for k, value in enumerate(values):
             text = uniq[k].decode("utf-8")
             if value is None:
                 value = mapping.get(_key(text))
                 if value is None:
-                    _fail(table, c, inverse, k, f"answer {text!r} is not a number nor a label "
+                    _fail(table, c, distinct, k, f"answer {text!r} is not a number nor a label "
                           "of --labels")
                 values[k] = value
             if not math.isnan(values[k]) and not (
                     math.isfinite(values[k]) and scale[0] <= values[k] <= scale[1]):
-                _fail(table, c, inverse, k, f"score {text!r} is outside the scale "
+                _fail(table, c, distinct, k, f"score {text!r} is outside the scale "
                       f"[{scale[0]:g}, {scale[1]:g}]")
-        out[:, j] = np.asarray(values, dtype=float)[inverse]
+        if column.dtype.itemsize == 1:    # a 256-entry table from byte to score
+            lookup = np.full(256, np.nan)
+            lookup[[u[0] if u else 0 for u in uniq]] = values
+            tables[j] = lookup
+        else:
+            others.append((j, np.asarray(values, dtype=float)[distinct.codes]))
+    if tables:
+        # one-byte columns: one gather from a (columns x 256) table into the row-major
+        # matrix, instead of a column at a time (each of which strides over all of it)
+        js = list(tables)
+        codes = np.stack([table.columns[columns[j]].view(np.uint8) for j in js], axis=1)
+        lookups = np.stack([tables[j] for j in js])
+        digits = np.arange(ord("0"), ord("9") + 1)
+        if np.array_equal(lookups[:, digits], np.broadcast_to(digits - ord("0"), (
+                len(js), 10)), equal_nan=True) and np.isnan(np.delete(lookups, digits, 1)).all():
+            # digits, each its own score (the usual Likert file): arithmetic, no gather
+            scores = codes - float(ord("0"))
+            blank = codes < ord("0")
+            if blank.any():
+                scores[blank] = np.nan
+        else:
+            scores = lookups[np.arange(len(js)), codes]
+        if len(js) == len(columns):
+            return scores, used
+        out[:, js] = scores
+    for j, values in others:
+        out[:, j] = values
     return out, used
 
 
-def _fail(table, column, inverse, k, message):
+def _fail(table, column, distinct, k, message):
     """Raise for the first row whose cell is distinct value ``k``."""
-    row = int(np.argmax(inverse == k))
+    row = distinct.first_row(k)
     raise InputError(where(table.path, int(table.lines[row]), table.header[column]) + message)
 
 
 def _choose_scale(table, texts, scale):
     """The one built-in scale holding every text answer, else raise at a cell."""
     def first(key):
-        c, inverse, k, _ = texts[key]
-        return int(np.argmax(inverse == k))
+        c, distinct, k, _ = texts[key]
+        return distinct.first_row(k)
 
     ordered = sorted(texts, key=lambda key: (int(table.lines[first(key)]), key))
     if tuple(scale) != (1.0, 5.0):
-        c, inverse, k, text = texts[ordered[0]]
-        _fail(table, c, inverse, k, f"answer {text!r} is text: on a scale other than 1-5 give "
+        c, distinct, k, text = texts[ordered[0]]
+        _fail(table, c, distinct, k, f"answer {text!r} is text: on a scale other than 1-5 give "
               "--labels FILE (columns label, value)")
     for key in ordered:
         if not any(key in labels for labels in SCALES.values()):
-            c, inverse, k, text = texts[key]
-            _fail(table, c, inverse, k, f"answer {text!r} is not a number nor a label of the "
+            c, distinct, k, text = texts[key]
+            _fail(table, c, distinct, k, f"answer {text!r} is not a number nor a label of the "
                   "5-point agreement or frequency scales; give --labels FILE (columns label, "
                   "value)")
     for name, labels in SCALES.items():
@@ -202,7 +246,7 @@ def _choose_scale(table, texts, scale):
             return name
     a = ordered[0]
     b = next(key for key in ordered if not any(a in s and key in s for s in SCALES.values()))
-    c, inverse, k, text = texts[b]
-    _fail(table, c, inverse, k, f"answer {text!r} and {texts[a][3]!r} (row "
+    c, distinct, k, text = texts[b]
+    _fail(table, c, distinct, k, f"answer {text!r} and {texts[a][3]!r} (row "
           f"{int(table.lines[first(a)])}, column {table.header[texts[a][0]]}) belong to "
           "different scales; give --labels FILE (columns label, value)")

@@ -129,6 +129,8 @@ def _gather(c, s, e):
     """Cells ``c[s:e]`` as a fixed-width byte array (no Python call per cell)."""
     lengths = e - s
     width = int(lengths.max(initial=0))
+    if width == 1 and lengths.min() == 1:       # every cell one byte (a Likert digit)
+        return c[s].view("S1")
     if width <= 1:
         out = np.where(lengths > 0, c[np.minimum(s, c.size - 1)], 0).astype(np.uint8)
         return out.view("S1")
@@ -153,7 +155,7 @@ def _scan(data, start, ncols, delimiter, path, first_line):
             ends = np.append(ends, c.size)          # last line without a newline
         begins = np.concatenate([[0], ends[:-1] + 1])
         stops = ends - ((ends > begins) & (c[np.maximum(ends - 1, 0)] == _CR))
-        delims = np.flatnonzero(c == delimiter)
+        delims = np.flatnonzero(c == delimiter).astype(np.int32)   # blocks are < 2 GB
         counts = np.diff(np.concatenate([[0], np.searchsorted(delims, ends)]))
         blank = (stops - begins) == counts
         numbers = line0 + np.arange(ends.size)
@@ -166,10 +168,22 @@ def _scan(data, start, ncols, delimiter, path, first_line):
         D = (delims[np.repeat(keep, counts)] if not keep.all() else delims).reshape(
             -1, ncols - 1)
         b, e_line = begins[keep], stops[keep]
+        padded = bool(((c == _SPACE) | (c == _TAB)).any())     # else nothing to strip
+        starts = np.empty((b.size, ncols), dtype=np.int32)
+        starts[:, 0], starts[:, 1:] = b, D + 1
+        widths = np.empty_like(starts)
+        widths[:, :-1] = D - starts[:, :-1]
+        widths[:, -1] = e_line - starts[:, -1]
+        # one gather for the first byte of every cell: what one-byte columns are made of
+        first = c[np.minimum(starts, c.size - 1)] if not padded else None
+        single = (widths == 1).all(0) if not padded else np.zeros(ncols, dtype=bool)
         for j in range(ncols):
-            s = (b if j == 0 else D[:, j - 1] + 1).copy()
-            e = (e_line if j == ncols - 1 else D[:, j]).copy()
-            _strip(c, s, e)
+            if single[j]:
+                parts[j].append(first[:, j].view("S1"))
+                continue
+            s, e = starts[:, j].copy(), starts[:, j] + widths[:, j]
+            if padded:
+                _strip(c, s, e)
             parts[j].append(_gather(c, s, e))
         lines.append(numbers[keep])
         line0 += ends.size
