@@ -14,6 +14,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from . import stats
+from .gains import normalised_gains
+from .intervals import d_av_interval, d_z_interval, feldt_interval
+from .items import item_table
 from .paired import POOLED, goal_scores
 
 __all__ = ["Analysis", "analyze", "analyze_scores", "JSON_FIELDS", "to_json_dict"]
@@ -21,8 +24,10 @@ __all__ = ["Analysis", "analyze", "analyze_scores", "JSON_FIELDS", "to_json_dict
 log = logging.getLogger(__name__)
 
 JSON_FIELDS = ("goal", "n", "pre_mean", "pre_sd", "post_mean", "post_sd", "F", "df1", "df2",
-               "p", "t", "d_z", "d_av", "g_av", "wilcoxon_W", "wilcoxon_p", "p_holm",
-               "alpha_pre", "alpha_post", "improvement_pct")
+               "p", "p_gg", "t", "d_z", "d_z_ci", "d_av", "d_av_ci", "g_av", "g_av_ci",
+               "d_av_lakens", "g_hake", "g_mean", "n_at_max", "c_marx", "wilcoxon_W",
+               "wilcoxon_p", "p_holm", "alpha_pre", "alpha_pre_ci", "alpha_post",
+               "alpha_post_ci", "improvement_pct", "pairwise")
 """Keys of each goal in ``report.json``, in order."""
 
 
@@ -52,6 +57,11 @@ class Analysis:
     excluded : list of tuple of str
         ``(student_id, term, reason)`` of every student left out of a goal (one entry per
         student and reason) and of every row dropped as a repeat, in term order.
+    scale_min : float
+        Bottom of the scale ``[points]``.
+    item_table : tuple or None
+        Per-item descriptives (:func:`assessment.items.item_table`), when analysed from a
+        survey.
     """
 
     rows: list
@@ -62,6 +72,8 @@ class Analysis:
     scale_max: float = 5.0
     scores: list = field(default_factory=list)
     excluded: list = field(default_factory=list)
+    scale_min: float = 1.0
+    item_table: tuple = None
 
     def row(self, term, goal, *, pooled=False):
         """Return the row of ``term`` and ``goal``.
@@ -105,7 +117,7 @@ def _alpha(g, j):
     return stats.cronbach_alpha(g.items[:, j])
 
 
-def _one(g, scale_max):
+def _one(g, scale_min, scale_max):
     """The statistics of one GoalScores as a row, and notes about it."""
     label = f"{g.term}, {g.goal}"
     row = {"term": g.term, "pooled": g.pooled, "goal": g.goal, "phases": g.phases,
@@ -125,6 +137,10 @@ def _one(g, scale_max):
     t = stats.paired_t(pre, post)
     w = stats.wilcoxon(pre, post)
     alphas = {phase: _alpha(g, j) for j, phase in enumerate(g.phases)}
+    effects = stats.effect_sizes(pre, post)
+    n, m = row["n"], g.item_sums[0].shape[1] if g.item_sums is not None else g.items.shape[2]
+    d_z_ci = d_z_interval(effects["d_z"], n)
+    gains = normalised_gains(pre, post, low=scale_min, high=scale_max)
     row.update({
         "means": desc["mean"], "sds": desc["sd"],
         "pre_mean": desc["mean"][0], "pre_sd": desc["sd"][0],
@@ -133,13 +149,24 @@ def _one(g, scale_max):
                                         "mauchly_W", "mauchly_p")},
         "t": t["t"], "t_p": t["p"], "mean_diff": t["mean_diff"], "sd_diff": t["sd_diff"],
         "ci_low": t["ci_low"], "ci_high": t["ci_high"],
-        **stats.effect_sizes(pre, post),
+        **effects, "d_z_ci": list(d_z_ci),
+        "d_av_ci": list(d_av_interval(d_z_ci, t["sd_diff"], effects["sd_av"])),
+        "g_av_ci": list(d_av_interval(d_z_ci, t["sd_diff"], effects["sd_av"],
+                                      j=stats.hedges_j(n))),
+        **gains,
+        "alpha_pre_ci": list(feldt_interval(alphas[g.phases[0]], n, m)),
+        "alpha_post_ci": list(feldt_interval(alphas[g.phases[-1]], n, m)),
+        "pairwise": stats.pairwise_t(Y, g.phases) if len(g.phases) > 2 else None,
         "wilcoxon_W": w["W"], "wilcoxon_p": w["p"], "wilcoxon_method": w["method"],
         "n_zero": w["n_zero"],
         "alpha": alphas, "alpha_pre": alphas[g.phases[0]], "alpha_post": alphas[g.phases[-1]],
         "improvement_pct": float(stats.improvement(desc["mean"][0], desc["mean"][-1],
                                                    scale_max=scale_max)),
     })
+    if gains["n_at_max"]:
+        notes.append(f"{label}: {gains['n_at_max']} student(s) at the maximum {scale_max:g} "
+                     f"in {g.phases[0]} left out of the mean per-student gain g_mean "
+                     "(no gain possible); Hake's class g counts them")
     if t["sd_diff"] == 0:
         notes.append(f"{label}: every student changed by the same amount "
                      f"({t['mean_diff']:+.3g}); F = t = {row['F']:g}, p = {row['p']:g} by "
@@ -158,7 +185,7 @@ def _one(g, scale_max):
     return row, notes
 
 
-def analyze_scores(scores, *, scale_max=5.0):
+def analyze_scores(scores, *, scale_max=5.0, scale_min=1.0):
     """Compute every statistic for a list of paired goal scores.
 
     Parameters
@@ -166,7 +193,10 @@ def analyze_scores(scores, *, scale_max=5.0):
     scores : list of GoalScores
         As returned by :func:`assessment.paired.goal_scores`.
     scale_max : float, optional
-        Top of the scale ``[points]`` for the improvement figure; default 5.
+        Top of the scale ``[points]`` for the improvement figure and the normalised gains;
+        default 5.
+    scale_min : float, optional
+        Bottom of the scale ``[points]`` (Marx–Cummings's possible loss); default 1.
 
     Returns
     -------
@@ -185,7 +215,7 @@ def analyze_scores(scores, *, scale_max=5.0):
     """
     rows, notes = [], []
     for g in scores:
-        row, more = _one(g, scale_max)
+        row, more = _one(g, scale_min, scale_max)
         rows.append(row)
         notes.extend(more)
     families = list(dict.fromkeys((r["pooled"], r["term"]) for r in rows))
@@ -206,7 +236,7 @@ def analyze_scores(scores, *, scale_max=5.0):
     goals = list(dict.fromkeys(g.goal for g in scores))
     terms = [term for pooled, term in families if not pooled]
     return Analysis(rows, phases, terms, goals, notes, scale_max, list(scores),
-                    _excluded(scores))
+                    _excluded(scores), scale_min)
 
 
 def _excluded(scores):
@@ -244,14 +274,20 @@ def analyze(survey, *, scale_max=None):
     30.0
     """
     result = analyze_scores(goal_scores(survey),
-                            scale_max=survey.scale[1] if scale_max is None else scale_max)
+                            scale_max=survey.scale[1] if scale_max is None else scale_max,
+                            scale_min=survey.scale[0])
     result.notes[:0] = list(survey.notes)
     result.excluded += list(survey.dropped)
+    result.item_table = item_table(survey)
     return result
 
 
 def _clean(value):
-    """A JSON-safe number: non-finite floats become ``None``."""
+    """A JSON-safe value: non-finite floats become ``None``, also inside lists and dicts."""
+    if isinstance(value, (list, tuple)):
+        return [_clean(v) for v in value]
+    if isinstance(value, dict):
+        return {k: _clean(v) for k, v in value.items()}
     if isinstance(value, (float, np.floating)):
         return float(value) if math.isfinite(value) else None
     if isinstance(value, np.integer):

@@ -53,13 +53,13 @@ def build_parser():
     rep.add_argument("--strict-columns", action="store_true",
                      help="refuse columns that are neither keys nor mapped items")
     chk = sub.add_parser("check", help="which df2 reproduce each published (F, p) pair")
-    chk.add_argument("table", help="CSV with columns term, goal, F, p and optionally df1")
+    chk.add_argument("table", help="CSV with columns term, goal, F, p and optionally df1, df2")
     chk.add_argument("--max-df2", type=int, default=10_000, help="largest df2 tried")
     chk.add_argument("--f-rounded", action="store_true",
                      help="let F vary within its rounding too (default: F exact)")
     chk.add_argument("--csv", help="also write the result to this CSV file")
     chk.add_argument("--strict", action="store_true",
-                     help="exit with status 1 if a pair is impossible")
+                     help="exit with status 1 if a pair is impossible or a decision error")
     return parser
 
 
@@ -89,7 +89,7 @@ def _report(args):
     analysis = analyze(survey)
     inputs = [*args.survey, args.items] + ([args.labels] if args.labels else [])
     files = write_report(analysis, args.out, inputs=inputs)
-    print(f"wrote {len(files)} files to {args.out} (summary: {files[-2]})")
+    print(f"wrote {len(files)} files to {args.out} (report: {files[-3]}, {files[-2]})")
     return 0
 
 
@@ -110,8 +110,11 @@ def _check(args):
     if args.csv:
         write_csv(args.csv, header, rows)
     impossible = sum(len(t.flagged) for t in terms)
-    print(f"{impossible} pair(s) that no df2 can give")
-    return 1 if (args.strict and impossible) else 0
+    decisions = sum(p.decision_error for t in terms for p in t.pairs)
+    print(f"{impossible} pair(s) that no df2 can give (or not the reported one)")
+    print(f"{decisions} decision error(s): the p of F and the reported p on different sides "
+          "of .05")
+    return 1 if (args.strict and (impossible or decisions)) else 0
 
 
 def _n_text(term):

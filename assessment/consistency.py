@@ -9,9 +9,19 @@ one-factor repeated-measures design with *k* phases, :math:`df_2 = (k-1)(n-1)`, 
 :math:`df_2` names a number of students :math:`n = df_2/df_1 + 1`. Within a term the pairs
 should share a :math:`df_2`; a pair that no :math:`df_2` reproduces is flagged.
 
+An optional ``df2`` column checks a pair at its reported df2 as well. Like statcheck (Nuijten et
+al. 2016) the checker flags a *decision error*: the reported p and the p that F gives (at the
+reported df2, else at the term's common df2) lie on different sides of .05.
+
 On Patil (2012), Table 3.2 (shipped as ``assessment/data/table_3_2.csv``) the checker finds
 n = 13, 21, 22–23 and 25–26 for the four terms, and flags Spring 2011's "F = 8.54, p = 0.002":
 every p that F = 8.54 can have with df1 = 1 exceeds 0.00347, its limit as df2 → ∞.
+
+References
+----------
+1. Nuijten, M. B., Hartgerink, C. H. J., van Assen, M. A. L. M., Epskamp, S., Wicherts, J. M.
+   (2016). The prevalence of statistical reporting errors in psychology (1985–2013).
+   *Behav. Res. Methods* 48, 1205–1226.
 """
 
 import math
@@ -83,8 +93,9 @@ def parse_p(text):
         return PValue(str(text), 0.0, value)
     decimals = len(number.split(".")[1]) if "." in number else 0
     half = 0.5 * 10.0**-decimals
-    return PValue(str(text), round(max(value - half, 0.0), decimals + 2),
-                  round(min(value + half, 1.0 + 1e-12), decimals + 2))
+    # "1" or "1.000" covers p = 1 itself (F = 0): the interval is open above
+    high = round(value + half, decimals + 2) if value + half < 1 else math.inf
+    return PValue(str(text), round(max(value - half, 0.0), decimals + 2), high)
 
 
 def _decimals(text):
@@ -202,6 +213,13 @@ class PairCheck:
         p of this F as df2 → ∞ (the smallest p it can have when F > 1).
     p_range : tuple of float
         Smallest and largest p this F gives over df2 = 1 … ``max_df2`` and df2 → ∞.
+    df2_reported : int or None
+        The df2 reported with the pair (optional ``df2`` column).
+    p_at_df2 : tuple of float or None
+        Range of p at the reported df2 (one value unless F may vary within its rounding).
+    decision_error : bool
+        The reported p and the p of F (at the reported df2, else over the term's common df2)
+        lie on different sides of .05.
     """
 
     term: str
@@ -213,10 +231,15 @@ class PairCheck:
     p_at_term: tuple = None
     p_limit: float = math.nan
     p_range: tuple = (math.nan, math.nan)
+    df2_reported: int = None
+    p_at_df2: tuple = None
+    decision_error: bool = False
 
     @property
     def possible(self):
-        """bool: whether some df2 reproduces the pair."""
+        """bool: whether some df2 reproduces the pair (the reported df2, if there is one)."""
+        if self.df2_reported is not None:
+            return bool(np.isin(self.df2_reported, self.df2))
         return self.df2.size > 0
 
 
@@ -292,6 +315,9 @@ def check_pairs(records, *, max_df2=10_000, f_rounded=False):
         span = (float(min(every.min(), limit)), float(max(every.max(), limit)))
         pair = PairCheck(str(rec["term"]), str(rec["goal"]), str(rec["F"]), str(rec["p"]),
                          df1, df2, None, limit, span)
+        if rec.get("df2") is not None:
+            pair.df2_reported = int(rec["df2"])
+            pair.p_at_df2 = _p_range(rec["F"], df1, pair.df2_reported, f_rounded)
         terms.setdefault(pair.term, []).append(pair)
     out = []
     for term, pairs in terms.items():
@@ -304,8 +330,37 @@ def check_pairs(records, *, max_df2=10_000, f_rounded=False):
             if common.size:
                 pv = _st.f.sf(float(pair.F), pair.df1, common)
                 pair.p_at_term = (float(pv.min()), float(pv.max()))
+            pair.decision_error = _decision_error(pair)
         out.append(TermCheck(term, pairs, common, pairs[0].df1, max_df2))
     return out
+
+
+def _p_range(F, df1, df2, f_rounded):
+    """Smallest and largest p that F gives at one df2 (F within its rounding if asked)."""
+    value = float(F)
+    if not f_rounded:
+        p = float(_st.f.sf(value, df1, df2))
+        return p, p
+    half = 0.5 * 10.0 ** -_decimals(F)
+    return (float(_st.f.sf(value + half, df1, df2)),
+            float(_st.f.sf(max(value - half, 0.0), df1, df2)))
+
+
+SIGNIFICANCE = 0.05
+"""Level at which a decision error is judged (statcheck's default)."""
+
+
+def _decision_error(pair):
+    """Whether reported and recomputed p fall on different sides of .05 (see the module)."""
+    computed = pair.p_at_df2 if pair.p_at_df2 is not None else pair.p_at_term
+    if computed is None or pair.possible:
+        return False
+    reported = parse_p(pair.p)
+    said_significant = reported.high <= SIGNIFICANCE or (
+        reported.low < SIGNIFICANCE and float(_P_PATTERN.match(pair.p).group(2)) < SIGNIFICANCE)
+    if said_significant:
+        return computed[0] >= SIGNIFICANCE
+    return computed[1] < SIGNIFICANCE
 
 
 def check_table(path, *, max_df2=10_000, f_rounded=False):
@@ -342,26 +397,29 @@ def check_table(path, *, max_df2=10_000, f_rounded=False):
     """
     table = read_csv(path)
     cols = {name: table.column(name) for name in ("term", "goal", "F", "p")}
-    i_df1 = table.header.index("df1") if "df1" in table.header else None
+    optional = {name: table.header.index(name) for name in ("df1", "df2")
+                if name in table.header}
     records = []
     for cells, line in zip(table.rows, table.lines):
         rec = {name: cells[i] for name, i in cols.items()}
         try:
-            if not float(rec["F"]) >= 0:
+            if not math.isfinite(float(rec["F"])) or not float(rec["F"]) >= 0:
                 raise ValueError
         except ValueError:
             raise InputError(where(table.path, line, "F")
-                             + f"F {rec['F']!r} is not a number >= 0") from None
+                             + f"F {rec['F']!r} is not a finite number >= 0") from None
         try:
             parse_p(rec["p"])
         except ValueError as exc:
             raise InputError(where(table.path, line, "p") + str(exc)) from None
-        if i_df1 is not None and cells[i_df1]:
-            text = cells[i_df1]
+        for name, i in optional.items():
+            text = cells[i]
+            if not text:
+                continue
             if not text.isdigit() or int(text) < 1:
-                raise InputError(where(table.path, line, "df1")
-                                 + f"df1 must be a positive integer; got {text!r}")
-            rec["df1"] = int(text)
+                raise InputError(where(table.path, line, name)
+                                 + f"{name} must be a positive integer; got {text!r}")
+            rec[name] = int(text)
         records.append(rec)
     if not records:
         raise InputError(where(table.path) + "the file has a header but no rows")

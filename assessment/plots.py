@@ -70,10 +70,13 @@ def plot_means(analysis, path):
         for j, phase in enumerate(analysis.phases):
             means = [g.values[:, j].mean() for g in groups]
             half = [_ci_half(g.values[:, j]) for g in groups]
-            ax.bar(x + (j - (len(analysis.phases) - 1) / 2) * width, means, width, yerr=half,
-                   capsize=3, label=phase)
-        ax.set_ylim(0, analysis.scale_max * 1.05)
-        ax.set_ylabel("mean score")
+            # points, not bars: a bar from 0 would be off the instrument's own scale
+            ax.errorbar(x + (j - (len(analysis.phases) - 1) / 2) * width, means, yerr=half,
+                        fmt="o", capsize=3, label=phase)
+        pad = 0.05 * (analysis.scale_max - analysis.scale_min)
+        ax.set_ylim(analysis.scale_min - pad, analysis.scale_max + pad)
+        ax.set_yticks(np.arange(np.ceil(analysis.scale_min), np.floor(analysis.scale_max) + 1))
+        ax.set_ylabel(f"mean score ({analysis.scale_min:g}–{analysis.scale_max:g})")
     panels[0][0].legend(fontsize=8, loc="lower right")
     _finish(fig, panels, "Mean goal score per phase (error bars: 95 % CI)", path)
 

@@ -9,8 +9,9 @@ Files written in ``out``:
 ``means.png``            means with 95 % CIs per goal and term
 ``differences.png``      paired differences per goal and term
 ``excluded.csv``         every student left out (``student_id, term, reason``)
-``report.md``            one page: what was analysed, both tables, effect sizes, notes and
-                         the excluded students
+``report.md``            what was analysed, results in APA-style sentences, both tables,
+                         gains and effect sizes with CIs, per-item table, notes, excluded
+``report.html``          the same, one self-contained page (figures embedded)
 ``report.json``          the machine-readable result (keys in ``docs/assessment.md``)
 =======================  ======================================================================
 
@@ -23,16 +24,19 @@ import os
 from pathlib import Path
 
 from .analysis import to_json_dict
+from .apa import apa_sentence
+from .document import to_html, to_markdown_text
 from .errors import InputError, where
 from .plots import plot_differences, plot_means
 from .tables import f_table, fmt, fmt_p, means_table, statistics_table, to_markdown, write_csv
 
-__all__ = ["write_report", "OUTPUT_FILES", "render_summary"]
+__all__ = ["write_report", "OUTPUT_FILES", "report_blocks"]
 
 log = logging.getLogger(__name__)
 
 OUTPUT_FILES = ("means.md", "means.csv", "f_tests.md", "f_tests.csv", "statistics.csv",
-                "excluded.csv", "means.png", "differences.png", "report.md", "report.json")
+                "excluded.csv", "means.png", "differences.png", "report.md", "report.html",
+                "report.json")
 
 EXCLUDED_SHOWN = 200
 """Excluded students listed in ``report.md`` itself; all of them are in ``excluded.csv``."""
@@ -58,8 +62,37 @@ def _effects_table(analysis):
     return header, rows
 
 
-def render_summary(analysis, source="the survey"):
-    """The one-page Markdown report.
+def _gains_table(analysis):
+    """Normalised gains and effect-size intervals per term × goal."""
+    header = ["Term", "Goal", "n", "Hake g", "mean g (n at max)", "Marx–Cummings c",
+              "d_z [95 % CI]", "d_av [95 % CI]", "d_av (Lakens)", "α pre [CI]", "α post [CI]"]
+
+    def ci(value, limits):
+        return f"{fmt(value)} [{fmt(limits[0])}, {fmt(limits[1])}]"
+
+    rows = []
+    for r in analysis.rows:
+        if "p" not in r:
+            continue
+        rows.append([r["term"], r["goal"], str(r["n"]), fmt(r["g_hake"]),
+                     f"{fmt(r['g_mean'])} ({r['n_at_max']})", fmt(r["c_marx"]),
+                     ci(r["d_z"], r["d_z_ci"]), ci(r["d_av"], r["d_av_ci"]),
+                     fmt(r["d_av_lakens"]), ci(r["alpha_pre"], r["alpha_pre_ci"]),
+                     ci(r["alpha_post"], r["alpha_post_ci"])])
+    return header, rows
+
+
+def _pairwise_table(analysis):
+    """Holm-corrected pairwise comparisons of the phases (k > 2)."""
+    header = ["Term", "Goal", "pair", "mean difference", "t", "p", "p Holm", "d_z"]
+    rows = [[r["term"], r["goal"], f"{c['a']} → {c['b']}", fmt(c["mean_diff"]), fmt(c["t"]),
+             fmt_p(c["p"]), fmt_p(c["p_holm"]), fmt(c["d_z"])]
+            for r in analysis.rows if r.get("pairwise") for c in r["pairwise"]]
+    return header, rows
+
+
+def report_blocks(analysis, source="the survey", *, outcomes=None):
+    """The report's content as document blocks (see :mod:`assessment.document`).
 
     Parameters
     ----------
@@ -67,46 +100,63 @@ def render_summary(analysis, source="the survey"):
         From :func:`assessment.analysis.analyze`.
     source : str, optional
         How to name the input in the text.
+    outcomes : list of tuple, optional
+        Blocks of the ABET section (:func:`assessment.abet.evaluate`), placed before the
+        notes.
 
     Returns
     -------
-    str
-        Markdown.
+    list of tuple
+        Headings, paragraphs, tables, figures.
     """
     k = len(analysis.phases)
     first, last = analysis.phases[0], analysis.phases[-1]
-    test = (f"F(1, n − 1) of the repeated-measures ANOVA (= t² of the paired t test)" if k == 2
+    test = ("F(1, n − 1) of the repeated-measures ANOVA (= t² of the paired t test)" if k == 2
             else f"F({k - 1}, {k - 1}(n − 1)) of the repeated-measures ANOVA over "
-                 f"{', '.join(analysis.phases)}; the Greenhouse–Geisser p is in statistics.csv")
+                 f"{', '.join(analysis.phases)}, with the Greenhouse–Geisser p, and paired t "
+                 "tests between every two phases, Holm-corrected")
     pooled = [r for r in analysis.rows if r["pooled"] and "improvement_pct" in r]
     gains = ", ".join(f"{r['goal']} {r['improvement_pct']:.1f} %" for r in pooled)
-    parts = [
-        "# Learning-gain report\n",
-        f"Source: {source}. Terms: {', '.join(analysis.terms)}. Phases: "
-        f"{', '.join(analysis.phases)}. Goals: {', '.join(analysis.goals)}.\n",
-        f"Each student's goal score is the mean of the goal's items; students are paired across "
-        f"phases and those with a missing phase or answer are left out (see Notes). Tests: "
-        f"{test}; effect sizes and Wilcoxon compare {first} with {last}; Holm's correction is "
-        f"over the goals of each term.\n",
+    blocks = [
+        ("h1", "Learning-gain report"),
+        ("p", f"Source: {source}. Terms: {', '.join(analysis.terms)}. Phases: "
+              f"{', '.join(analysis.phases)}. Goals: {', '.join(analysis.goals)}."),
+        ("p", f"Each student's goal score is the mean of the goal's items; students are paired "
+              f"across phases and those with a missing phase or answer are left out (named "
+              f"below). Tests: {test}; effect sizes, normalised gains and Wilcoxon compare "
+              f"{first} with {last}; Holm's correction is over the goals of each term."),
     ]
     if gains:
-        parts.append(f"Improvement ({last} − {first} mean as a share of the {analysis.scale_max:g}"
-                     f"-point scale, averaged over the terms): {gains}.\n")
-    parts += ["## Mean (SD)\n", to_markdown(*means_table(analysis)),
-              "\n## F (p)\n", to_markdown(*f_table(analysis)),
-              "\n## Effect sizes and other tests\n", to_markdown(*_effects_table(analysis)),
-              "\n![means](means.png)\n\n![differences](differences.png)\n", "\n## Notes\n"]
-    parts += [f"- {note}\n" for note in analysis.notes] or ["- none\n"]
-    parts.append("\n## Excluded students\n")
+        blocks.append(("p", f"Improvement ({last} − {first} mean as a share of the "
+                            f"{analysis.scale_max:g}-point scale, averaged over the terms): "
+                            f"{gains}."))
+    blocks += [("h2", "Results in words"),
+               ("list", [apa_sentence(r) for r in analysis.rows if "p" in r]),
+               ("h2", "Mean (SD)"), ("table", *means_table(analysis)),
+               ("h2", "F (p)"), ("table", *f_table(analysis)),
+               ("h2", "Normalised gains, effect sizes and reliability"),
+               ("table", *_gains_table(analysis)),
+               ("h2", "Other tests"), ("table", *_effects_table(analysis))]
+    if k > 2:
+        blocks += [("h2", "Pairwise comparisons (Holm)"), ("table", *_pairwise_table(analysis))]
+    blocks += [("img", "means.png", "mean goal score per phase"),
+               ("img", "differences.png", "paired differences")]
+    if analysis.item_table:
+        blocks += [("h2", "Items"),
+                   ("p", "Every answer of each phase (not only the paired students)."),
+                   ("table", *analysis.item_table)]
+    blocks += outcomes or []
+    blocks += [("h2", "Notes"), ("list", list(analysis.notes) or ["none"]),
+               ("h2", "Excluded students")]
     shown = analysis.excluded[:EXCLUDED_SHOWN]
     if shown:
-        parts.append(to_markdown(["student_id", "term", "reason"], [list(e) for e in shown]))
         rest = len(analysis.excluded) - len(shown)
-        parts.append(f"\n… and {rest} more: every one is in excluded.csv.\n" if rest else
-                     "\nThe same list is in excluded.csv.\n")
+        blocks += [("table", ["student_id", "term", "reason"], [list(e) for e in shown]),
+                   ("p", f"… and {rest} more: every one is in excluded.csv." if rest else
+                         "The same list is in excluded.csv.")]
     else:
-        parts.append("None: every student has answers in every phase to every item.\n")
-    return "\n".join(parts)
+        blocks.append(("p", "None: every student has answers in every phase to every item."))
+    return blocks
 
 
 def _guard(out, inputs):
@@ -118,7 +168,7 @@ def _guard(out, inputs):
             raise InputError(where(target) + "is an input file; choose another --out folder")
 
 
-def write_report(analysis, out, *, inputs=(), source=None):
+def write_report(analysis, out, *, inputs=(), source=None, outcomes=None):
     """Write every report file into ``out``.
 
     Parameters
@@ -131,6 +181,9 @@ def write_report(analysis, out, *, inputs=(), source=None):
         Input files that must not be overwritten.
     source : str, optional
         How the report names its input; default the first of ``inputs``.
+    outcomes : tuple, optional
+        ``(blocks, json)`` of the ABET section (:func:`assessment.abet.evaluate`): the blocks
+        go into report.md/html, the JSON into report.json under ``"outcomes"``.
 
     Returns
     -------
@@ -158,12 +211,18 @@ def write_report(analysis, out, *, inputs=(), source=None):
     plot_means(analysis, out / "means.png")
     plot_differences(analysis, out / "differences.png")
     source = source or (os.fspath(inputs[0]) if inputs else "the survey")
-    (out / "report.md").write_text(render_summary(analysis, source), encoding="utf-8")
+    blocks = report_blocks(analysis, source, outcomes=outcomes[0] if outcomes else None)
+    (out / "report.md").write_text(to_markdown_text(blocks), encoding="utf-8")
+    (out / "report.html").write_text(to_html(blocks, out, "Learning-gain report"),
+                                     encoding="utf-8")
+    data = to_json_dict(analysis)
+    if outcomes:
+        data["outcomes"] = outcomes[1]
     with open(out / "report.json", "w", encoding="utf-8") as handle:
-        json.dump(to_json_dict(analysis), handle, indent=1, allow_nan=False)
+        json.dump(data, handle, indent=1, allow_nan=False)
         handle.write("\n")
     written += [out / name for name in ("statistics.csv", "excluded.csv", "means.png",
                                         "differences.png",
-                                        "report.md", "report.json")]
+                                        "report.md", "report.html", "report.json")]
     log.info("wrote %d files to %s", len(written), out)
     return written

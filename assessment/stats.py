@@ -10,10 +10,12 @@ arrays, shape ``(..., n, k)``, and then return arrays (used to analyse many grou
 differences 0) the F and t ratios are 0/0. They are then *defined*, not left as ``nan``:
 ``F = t = 0`` and ``p = 1`` if the phase means are equal (nothing changed), ``F = inf``,
 ``t = ±inf`` and ``p = 0`` if every student changed by the same non-zero amount. Effect sizes
-follow the same rule. "Zero" means below rounding error, one criterion for F, t and the effect
-sizes (so that ``F = t²`` holds in the degenerate case too): a sum of squares counts as 0 when
-it is at most :data:`DEGENERATE_RTOL` × *n k* · max|y|², i.e. the rounding error of summing *n k*
-squares of scores of that size. Differences are rounded to 1e-9 before ranking, so that a goal
+follow the same rule. "Zero" means within rounding error, one criterion for F, t and the effect
+sizes (so that ``F = t²`` holds in the degenerate case too): a sum of squares of *n k* residuals
+counts as 0 when it is at most :data:`DEGENERATE_RTOL` × *n k* · max|y|², i.e. when every
+residual is within 64 units in the last place of the largest score — what rounding leaves of an
+exactly constant gain. (A bound of 10⁻¹² × max|y|², used before, called residuals up to 10⁻⁶
+max|y| zero: scores near 10⁴ ± 0.01 then gave F = 0, p = 1.) Differences are rounded to 1e-9 before ranking, so that a goal
 score ``4.6666…`` minus ``4.3333…`` ties with ``0.3333…``.
 
 References
@@ -31,6 +33,8 @@ References
    *Scand. J. Stat.* 6, 65–70.
 7. Cronbach, L. J. (1951). Coefficient alpha and the internal structure of tests.
    *Psychometrika* 16, 297–334.
+8. Anderson, T. W. (2003). *An Introduction to Multivariate Statistical Analysis*, 3rd ed.,
+   sec. 10.7 (second-order term of Mauchly's test; R's ``mauchly.test``).
 """
 
 import numpy as np
@@ -40,13 +44,17 @@ from scipy import stats as _st
 from .errors import InputError
 
 __all__ = ["describe", "rm_anova", "sphericity", "paired_t", "effect_sizes", "wilcoxon",
-           "holm", "cronbach_alpha", "cronbach_alpha_from_sums", "improvement", "hedges_j",
-           "DEGENERATE_RTOL"]
+           "holm", "pairwise_t", "cronbach_alpha", "cronbach_alpha_from_sums", "improvement",
+           "hedges_j", "DEGENERATE_RTOL", "EXACT_WILCOXON_MAX"]
 
-DEGENERATE_RTOL = 1e-12
-"""A sum of squares of *n k* scores at most this × *n k* · max|y|² counts as exactly zero."""
+DEGENERATE_RTOL = (64 * np.finfo(float).eps) ** 2
+"""A sum of squares of *n k* residuals at most this × *n k* · max|y|² counts as exactly zero
+(every residual within 64 ulps of the largest score)."""
 
-_EXACT_WILCOXON_MAX_N = 50
+_FLAT_RTOL = 1e-12
+
+EXACT_WILCOXON_MAX = 1000
+"""Largest number of non-zero differences for the exact Wilcoxon p (above: normal)."""
 
 
 def _matrix(Y, name="Y", min_n=2):
@@ -233,7 +241,18 @@ def sphericity(Y):
         W = \frac{\det M}{(\operatorname{tr} M / p)^{p}}, \quad
         \chi^2 = -\Bigl(n - 1 - \frac{2p^2 + p + 2}{6p}\Bigr)\ln W
 
-    with :math:`p(p+1)/2 - 1` degrees of freedom (refs. 2, 3 of the module).
+    with :math:`p(p+1)/2 - 1` degrees of freedom (refs. 2, 3 of the module), and the p value
+    with the second-order term of the expansion (ref. 8), as R's ``mauchly.test`` and
+    ``pingouin.sphericity`` compute it: with :math:`\nu = n - 1`,
+    :math:`f = 1 - (2p^2 + p + 2)/(6p\nu)`,
+    :math:`\omega_2 = (p+2)(p-1)(p-2)(2p^3 + 6p^2 + 3k + 2) / (288 (\nu p f)^2)`,
+
+    .. math::
+        P = P(\chi^2_{df} > \chi^2) + \omega_2 \bigl(P(\chi^2_{df+4} > \chi^2)
+            - P(\chi^2_{df} > \chi^2)\bigr)
+
+    (R writes *k*, the number of phases, in :math:`\omega_2` where Anderson has *p*; followed
+    here as in R and pingouin).
 
     Examples
     --------
@@ -251,7 +270,9 @@ def sphericity(Y):
     M = np.einsum("ji,...jk,kl->...il", C, S, C)
     tr = np.trace(M, axis1=-2, axis2=-1)
     tr2 = np.einsum("...ij,...ji->...", M, M)
-    flat = tr <= DEGENERATE_RTOL * np.maximum(np.trace(S, axis1=-2, axis2=-1), 1e-300)
+    # relative to the spread: M = C^T S C is 0 up to rounding (~eps trace S) when every
+    # student's phases differ by the same amounts
+    flat = tr <= _FLAT_RTOL * np.maximum(np.trace(S, axis1=-2, axis2=-1), 1e-300)
     with np.errstate(divide="ignore", invalid="ignore"):
         eps = np.where(flat, 1.0, tr**2 / (p * np.where(flat, 1.0, tr2)))
         W = np.where(flat, 1.0, np.linalg.det(M) / np.where(flat, 1.0, tr / p) ** p)
@@ -262,10 +283,14 @@ def sphericity(Y):
     if dof == 0:
         chi2, pval = np.zeros_like(W), np.ones_like(W)
     else:
-        factor = n - 1 - (2 * p**2 + p + 2) / (6 * p)
+        nu = n - 1
+        f = np.float64(1 - (2 * p**2 + p + 2) / (6 * p * nu))    # 0 only where n < k
         with np.errstate(divide="ignore", invalid="ignore"):
-            chi2 = -factor * np.log(W)
-        pval = np.where(np.isnan(chi2), np.nan, _st.chi2.sf(chi2, dof))
+            w2 = ((p + 2) * (p - 1) * (p - 2) * (2 * p**3 + 6 * p**2 + 3 * k + 2)
+                  / (288 * (nu * p * f) ** 2))
+            chi2 = -nu * f * np.log(W)
+        p1, p2 = _st.chi2.sf(chi2, dof), _st.chi2.sf(chi2, dof + 4)
+        pval = np.where(np.isnan(chi2), np.nan, p1 + w2 * (p2 - p1))
     return {"eps_gg": _scalar(eps), "W": _scalar(W), "chi2": _scalar(chi2), "dof": int(dof),
             "p": _scalar(pval)}
 
@@ -331,7 +356,8 @@ def effect_sizes(pre, post):
     Returns
     -------
     dict
-        ``d_z``, ``d_av``, ``g_av`` (dimensionless; positive when post is higher).
+        ``d_z``, ``d_av``, ``g_av``, ``d_av_lakens`` (dimensionless; positive when post is
+        higher), and ``sd_av`` ``[points]``, the standardiser of ``d_av``.
 
     Raises
     ------
@@ -346,8 +372,12 @@ def effect_sizes(pre, post):
         \qquad g_{av} = d_{av}\Bigl(1 - \frac{3}{4(2n) - 9}\Bigr)
 
     :math:`d_z = t/\sqrt n` is the effect size of the paired test (Lakens 2013, eq. 6);
-    :math:`d_{av}` (Cumming 2012; Lakens 2013, eq. 10) compares with the spread of the scores
-    themselves and is what pingouin's ``compute_effsize(..., paired=True)`` returns;
+    :math:`d_{av}` compares with the spread of the scores themselves, standardised by the root
+    mean square of the two SDs (Cumming 2012, ch. 11, "d_av"), which is what pingouin's
+    ``compute_effsize(..., paired=True)`` returns. Lakens (2013, eq. 10) names
+    :math:`d_{av}` the variant with the arithmetic mean :math:`(s_{pre} + s_{post})/2` as the
+    standardiser; it is offered as ``d_av_lakens`` (equal to ``d_av`` when the SDs are equal,
+    a little larger otherwise);
     :math:`g_{av}` applies Hedges' small-sample factor :func:`hedges_j` (Lakens 2013, eq. 4 with
     :math:`n_1 = n_2 = n`, as pingouin does). A zero denominator is handled as in the module
     notes.
@@ -356,7 +386,7 @@ def effect_sizes(pre, post):
     --------
     >>> r = effect_sizes([3, 4, 2, 3], [4, 5, 5, 3])
     >>> {k: round(v, 4) for k, v in r.items()}
-    {'d_z': 0.9934, 'd_av': 1.4049, 'g_av': 1.2216}
+    {'d_z': 0.9934, 'd_av': 1.4049, 'g_av': 1.2216, 'd_av_lakens': 1.4093, 'sd_av': 0.8898}
     """
     x, y = _pair(pre, post)
     n = x.size
@@ -368,7 +398,10 @@ def effect_sizes(pre, post):
     ss_pre, ss_post = np.square(x - x.mean()).sum(), np.square(y - y.mean()).sum()
     sd_av = np.sqrt((ss_pre + ss_post) / (2 * (n - 1)))
     d_av = float(_ratio(y.mean() - x.mean(), sd_av, ss_num, ss_pre + ss_post, tiny))
-    return {"d_z": d_z, "d_av": d_av, "g_av": d_av * hedges_j(n)}
+    sd_mean = (np.sqrt(ss_pre) + np.sqrt(ss_post)) / (2 * np.sqrt(n - 1))
+    d_lakens = float(_ratio(y.mean() - x.mean(), sd_mean, ss_num, ss_pre + ss_post, tiny))
+    return {"d_z": d_z, "d_av": d_av, "g_av": d_av * hedges_j(n), "d_av_lakens": d_lakens,
+            "sd_av": float(sd_av)}
 
 
 def hedges_j(n):
@@ -411,11 +444,15 @@ def _exact_wilcoxon_cdf(w, ranks):
     integers, and the distribution of their sum is built one rank at a time.
     """
     twice = np.rint(2 * np.asarray(ranks)).astype(np.intp)
-    counts = np.zeros(int(twice.sum()) + 1)
-    counts[0] = 1.0
-    for r in twice:
-        counts[r:] = counts[r:] + counts[:-r].copy()
-    return counts[: int(np.floor(2 * w + 1e-9)) + 1].sum() / 2.0 ** twice.size
+    # probabilities, not counts: 2**m overflows a float beyond m = 1023
+    prob = np.zeros(int(twice.sum()) + 1)
+    prob[0] = 1.0
+    top = 0
+    for r in np.sort(twice):      # only the reachable part [0, top] is updated
+        prob[r:top + r + 1] += prob[:top + 1].copy()
+        prob[:top + r + 1] *= 0.5
+        top += r
+    return float(min(1.0, prob[: int(np.floor(2 * w + 1e-9)) + 1].sum()))
 
 
 def wilcoxon(pre, post):
@@ -444,11 +481,13 @@ def wilcoxon(pre, post):
     differences, ranks of :math:`|d|` (ties averaged) are summed by sign into :math:`T^+,
     T^-`.
 
-    For :math:`m \le 50` the p value is exact, :math:`p = \min(1, 2 P(T^+ \le W))`, from the
-    distribution of :math:`T^+` when each of the observed ranks is + or − with probability 1/2.
-    Without ties that is Wilcoxon's distribution (scipy ``method="exact"``); with ties it is
-    the exact conditional (permutation) distribution, which scipy computes by enumeration
-    (``method=PermutationMethod()``, its ``"auto"`` choice for n ≤ 13). For :math:`m > 50` the
+    For :math:`m \le` :data:`EXACT_WILCOXON_MAX` (1000) the p value is exact,
+    :math:`p = \min(1, 2 P(T^+ \le W))`, from the distribution of :math:`T^+` when each of the
+    observed ranks is + or − with probability 1/2, built one rank at a time over the doubled
+    (integer) ranks: :math:`O(m^3)` operations, about a second at m = 1000. Without ties that is
+    Wilcoxon's distribution (scipy ``method="exact"``); with ties it is the exact conditional
+    (permutation) distribution, which scipy computes by enumeration (``method=
+    PermutationMethod()``, its ``"auto"`` choice for n ≤ 13). For :math:`m > 1000` the
     normal approximation with the tie correction and *no* continuity correction (scipy
     ``method="asymptotic", correction=False``; R's ``wilcox.test`` corrects by default):
 
@@ -476,7 +515,7 @@ def wilcoxon(pre, post):
     ranks = (np.cumsum(tie_counts) - (tie_counts - 1) / 2.0)[group.ravel()]   # average ranks
     t_plus = ranks[nonzero > 0].sum()
     W = float(min(t_plus, ranks[nonzero < 0].sum()))
-    if m <= _EXACT_WILCOXON_MAX_N:
+    if m <= EXACT_WILCOXON_MAX:
         p = min(1.0, 2 * _exact_wilcoxon_cdf(W, ranks))
         method = "exact"
     else:
@@ -523,6 +562,53 @@ def holm(p):
     scaled = np.minimum(1.0, (m - np.arange(m)) * p[order])
     out = np.empty(m)
     out[order] = np.maximum.accumulate(scaled)
+    return out
+
+
+def pairwise_t(Y, phases):
+    r"""Paired t tests between every two phases, Holm-corrected over the pairs.
+
+    Parameters
+    ----------
+    Y : array_like, shape (n, k)
+        Scores ``[points]``: students × phases.
+    phases : sequence of str
+        The *k* phase names.
+
+    Returns
+    -------
+    list of dict
+        One per pair (in the order (1, 2), (1, 3), …, (k−1, k)): ``a``, ``b`` (phase names),
+        ``mean_diff`` (b − a) ``[points]``, ``t``, ``df``, ``p``, ``p_holm``, ``d_z``.
+
+    Raises
+    ------
+    InputError
+        As :func:`paired_t`.
+
+    Notes
+    -----
+    Each pair is :func:`paired_t` of its two columns; Holm's step-down correction
+    (:func:`holm`) runs over the :math:`k(k-1)/2` pairs of one term and goal, as
+    ``pingouin.pairwise_tests(padjust="holm")``.
+
+    Examples
+    --------
+    >>> Y = [[1, 2, 4], [2, 2, 3], [3, 5, 6], [2, 4, 4], [1, 3, 5]]
+    >>> [(r["a"], r["b"], round(r["p_holm"], 4)) for r in pairwise_t(Y, ["pre", "mid", "post"])]
+    [('pre', 'mid', 0.0498), ('pre', 'post', 0.021), ('mid', 'post', 0.0498)]
+    """
+    Y = _matrix(Y)
+    k = Y.shape[1]
+    out = []
+    for a in range(k):
+        for b in range(a + 1, k):
+            t = paired_t(Y[:, a], Y[:, b])
+            d_z = effect_sizes(Y[:, a], Y[:, b])["d_z"]
+            out.append({"a": phases[a], "b": phases[b], "mean_diff": t["mean_diff"],
+                        "t": t["t"], "df": t["df"], "p": t["p"], "d_z": d_z})
+    for row, adjusted in zip(out, holm([r["p"] for r in out])):
+        row["p_holm"] = float(adjusted)
     return out
 
 

@@ -164,13 +164,18 @@ def check_table_rows(terms):
     """
     from .consistency import format_ranges
 
-    header = ["term", "goal", "F", "p", "df1", "feasible df2", "term df2", "term n", "verdict"]
+    header = ["term", "goal", "F", "p", "df1", "df2", "feasible df2", "term df2", "term n",
+              "verdict"]
     rows = []
     for t in terms:
         common = format_ranges(t.df2, open_end=t.max_df2)
         n = format_ranges(t.n, open_end=t.max_df2 // t.df1 + 1)
         for pair in t.pairs:
-            if not pair.possible:
+            if pair.df2_reported is not None and not pair.possible and pair.df2.size:
+                lo, hi = pair.p_at_df2
+                verdict = (f"inconsistent at the reported df2 = {pair.df2_reported}: p = "
+                           + (f"{lo:.4f}" if lo == hi else f"{lo:.4f}–{hi:.4f}"))
+            elif not pair.possible:
                 verdict = _impossible(pair)
                 if pair.p_at_term:
                     lo, hi = pair.p_at_term
@@ -179,7 +184,10 @@ def check_table_rows(terms):
                 verdict = "no df2 common to the term"
             else:
                 verdict = "consistent"
+            if pair.decision_error:
+                verdict += "; decision error: significance at .05 flips"
             rows.append([t.term, pair.goal, pair.F, pair.p, str(pair.df1),
+                         "" if pair.df2_reported is None else str(pair.df2_reported),
                          format_ranges(pair.df2, open_end=t.max_df2), common, n, verdict])
     return header, rows
 

@@ -45,11 +45,26 @@ def test_report_json_has_exactly_the_listed_keys(report_dir):
     assert fall08_tb["p"] == pytest.approx(st.f.sf(fall08_tb["F"], 1, fall08_tb["n"] - 1))
 
 
-def test_report_md_is_one_page_with_both_tables(report_dir):
+def test_report_md_has_both_tables_apa_sentences_and_items(report_dir):
     text = (report_dir / "report.md").read_text()
     assert "## Mean (SD)" in text and "## F (p)" in text
     assert "| Fall 2008 | pre mean (SD) | 3.23 (0.50) | 4.34 (0.41) |" in text
-    assert len(text.splitlines()) < 90
+    data = json.loads((report_dir / "report.json").read_text())
+    g = data["terms"][0]["goals"][0]
+    # the sentence carries the JSON's own numbers, APA style (p without its leading zero)
+    sentence = (f"- Fall 2008, Personal Growth (n = {g['n']}): pre M = {g['pre_mean']:.2f} "
+                f"(SD = {g['pre_sd']:.2f}), post M = {g['post_mean']:.2f} (SD = "
+                f"{g['post_sd']:.2f}); F(1, {g['df2']}) = {g['F']:.2f}, p = "
+                f"{f'{g[chr(112)]:.3f}'[1:]}, d_z = {g['d_z']:.2f}, 95 % CI "
+                f"[{g['d_z_ci'][0]:.2f}, {g['d_z_ci'][1]:.2f}], Hake's g = {g['g_hake']:.2f}.")
+    assert sentence in text
+    assert "| Fall 2008 | Personal Growth | Q1 |" in text           # per-item table
+
+
+def test_report_html_is_self_contained(report_dir):
+    page = (report_dir / "report.html").read_text()
+    assert page.count('src="data:image/png;base64,') == 2
+    assert "src=\"means.png\"" not in page and "<table>" in page
 
 
 def test_means_csv_layout_like_table_3_1(report_dir):

@@ -122,3 +122,35 @@ def test_impossible_verdicts_state_a_true_bound():
     assert verdicts[1] == "impossible: p < 0.21 for every df2"
     # df2 = 11 gives 0.0147 and df2 = 10 gives 0.0161: 0.0150 lies between
     assert verdicts[2] == "impossible: p falls between the p of two consecutive df2"
+
+
+def test_f_zero_with_p_one_is_consistent(tmp_path):
+    path = tmp_path / "t.csv"
+    path.write_text("term,goal,F,p\nA,x,0,1\nA,y,0.00,1.000\n")
+    terms = check_table(path)
+    assert [p.possible for p in terms[0].pairs] == [True, True]      # sf(0) = 1 for any df2
+
+
+def test_infinite_f_names_its_row(tmp_path):
+    path = tmp_path / "t.csv"
+    path.write_text("term,goal,F,p\nA,x,2.0,0.2\nA,y,inf,0.000\n")
+    with pytest.raises(ValueError, match=r"t.csv, row 3, column F: F 'inf' is not a finite"):
+        check_table(path)
+
+
+def test_reported_df2_is_checked_and_decision_errors_flagged(tmp_path):
+    # F(1, 20) = 4.5 gives p = 0.0466 (scipy below): reported 0.2 is inconsistent at df2 = 20
+    # and a decision error (significant recomputed, not significant reported); F(1, 12) = 8.35
+    # gives 0.0135-0.0145 (Patil 2012, Table 3.2, Fall 2008): consistent.
+    path = tmp_path / "t.csv"
+    path.write_text("term,goal,F,p,df2\nC,v,8.35,0.014,12\nC,u,4.5,0.2,20\nC,w,4.5,0.047,20\n")
+    v, u, w = check_table(path)[0].pairs
+    assert st.f.sf(4.5, 1, 20) == pytest.approx(0.0466, abs=5e-5)
+    assert v.possible and not v.decision_error
+    assert not u.possible and u.decision_error
+    assert u.p_at_df2[0] == pytest.approx(st.f.sf(4.5, 1, 20))
+    assert w.possible and not w.decision_error
+    bad = tmp_path / "b.csv"
+    bad.write_text("term,goal,F,p,df2\nC,v,8.35,0.014,x\n")
+    with pytest.raises(ValueError, match=r"b.csv, row 2, column df2: df2 must be a positive"):
+        check_table(bad)

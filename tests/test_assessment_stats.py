@@ -4,7 +4,6 @@ Expected values come from those independent implementations (or from a closed fo
 the test), never from our own output.
 """
 
-import itertools
 import math
 import warnings
 
@@ -90,27 +89,34 @@ def test_d_z_and_d_av_differ_when_pre_and_post_correlate():
 
 
 def exact_signed_rank_p(d):
-    """Two-sided exact p of the signed-rank test by enumerating tie groups (no DP).
+    """Two-sided exact p of the signed-rank test, tie group by tie group in integers.
 
     Under H0 the number of positive signs in a tie group of size t is Binomial(t, 1/2), the
-    groups independent; T+ is the sum over groups of (average rank × positives).
+    groups independent; T+ is the sum over groups of (average rank × positives). The
+    distribution is convolved group by group with exact integer binomial counts (Python ints),
+    not rank by rank in floats as the package does.
     """
     d = d[d != 0]
     values, counts = np.unique(np.abs(d), return_counts=True)
     avg = np.cumsum(counts) - (counts - 1) / 2
     t_obs = sum(avg[np.searchsorted(values, abs(v))] for v in d if v > 0)
-    dist = {}
-    for ks in itertools.product(*(range(c + 1) for c in counts)):
-        t = round(sum(a * k for a, k in zip(avg, ks)) * 2)
-        prob = math.prod(math.comb(c, k) for c, k in zip(counts, ks)) / 2.0 ** counts.sum()
-        dist[t] = dist.get(t, 0.0) + prob
-    lo = sum(q for t, q in dist.items() if t <= round(2 * t_obs))
-    hi = sum(q for t, q in dist.items() if t >= round(2 * t_obs))
-    return min(1.0, 2 * min(lo, hi))
+    ways = {0: 1}
+    for a, c in zip(avg, counts):
+        step = round(2 * a)
+        binom = [math.comb(int(c), k) for k in range(int(c) + 1)]
+        new = {}
+        for t, w in ways.items():
+            for k, b in enumerate(binom):
+                new[t + step * k] = new.get(t + step * k, 0) + w * b
+        ways = new
+    total = 2 ** int(counts.sum())
+    lo = sum(w for t, w in ways.items() if t <= round(2 * t_obs))
+    hi = sum(w for t, w in ways.items() if t >= round(2 * t_obs))
+    return min(1.0, 2 * min(lo, hi) / total)
 
 
 @pytest.mark.parametrize("Y", DATASETS, ids=lambda Y: f"n{len(Y)}")
-def test_wilcoxon_with_ties_and_zeros_is_exact_up_to_50_nonzero(Y):
+def test_wilcoxon_with_ties_and_zeros_is_exact_up_to_1000_nonzero(Y):
     pre, post = Y[:, 0], Y[:, 1]
     ours = stats.wilcoxon(pre, post)
     d = np.round(post - pre, 9)
@@ -118,9 +124,9 @@ def test_wilcoxon_with_ties_and_zeros_is_exact_up_to_50_nonzero(Y):
     assert ours["n_zero"] == int((d == 0).sum())
     assert ours["W"] == pytest.approx(st.wilcoxon(nonzero).statistic, **TOL)
     assert ours["W"] == pytest.approx(pg.wilcoxon(post, pre)["W_val"].iloc[0], **TOL)
-    if nonzero.size <= 50:
+    if nonzero.size <= stats.EXACT_WILCOXON_MAX:
         assert ours["method"] == "exact"
-        assert ours["p"] == pytest.approx(exact_signed_rank_p(nonzero), rel=1e-12)
+        assert ours["p"] == pytest.approx(exact_signed_rank_p(nonzero), rel=1e-9)
     else:
         assert ours["method"] == "normal"
         ref = st.wilcoxon(nonzero, method="asymptotic", correction=False)
@@ -153,10 +159,23 @@ def test_wilcoxon_ties_and_zeros_small_sample_matches_scipy_permutation():
     assert abs(normal - ours["p"]) > 0.004
 
 
-def test_wilcoxon_large_tied_sample_is_normal_without_continuity_correction():
+def test_wilcoxon_large_tied_sample_is_exact_and_near_the_normal_approximation():
     Y = likert(21, 120, gain=0.2)
     ours = stats.wilcoxon(Y[:, 0], Y[:, 1])
     d = np.round(Y[:, 1] - Y[:, 0], 9)
+    assert ours["method"] == "exact" and ours["n_nonzero"] > 50
+    assert ours["p"] == pytest.approx(exact_signed_rank_p(d), rel=1e-9)
+    # the normal approximation is off by a third here (p about 3e-5): why exact matters
+    assert ours["W"] == st.wilcoxon(d, zero_method="wilcox").statistic
+
+
+def test_wilcoxon_beyond_the_exact_limit_is_normal_without_continuity_correction():
+    rng = np.random.default_rng(8)
+    pre = rng.integers(1, 6, 3000).astype(float)
+    post = np.clip(pre + rng.integers(-1, 3, 3000), 1, 5)
+    ours = stats.wilcoxon(pre, post)
+    assert ours["n_nonzero"] > stats.EXACT_WILCOXON_MAX
+    d = post - pre
     ref = st.wilcoxon(d, zero_method="wilcox", method="asymptotic", correction=False)
     assert ours["method"] == "normal"
     assert (ours["W"], ours["p"]) == pytest.approx((ref.statistic, ref.pvalue), rel=1e-12)

@@ -1,0 +1,96 @@
+r"""Normalised gains of a pre/post test: Hake's class gain, the mean of the students' gains,
+and Marx & Cummings's normalised change.
+
+All three measure the gain as a share of the gain that was possible. With scores on a scale from
+``low`` to ``high`` (1–5 for the surveys here; Hake and Marx–Cummings write percentages, 0–100)
+and pre/post scores :math:`x, y`:
+
+.. math::
+    g_{Hake} = \frac{\bar y - \bar x}{high - \bar x}, \qquad
+    g_i = \frac{y_i - x_i}{high - x_i}, \qquad
+    c_i = \begin{cases} (y_i - x_i)/(high - x_i) & y_i > x_i \\ 0 & y_i = x_i \\
+                        (y_i - x_i)/(x_i - low) & y_i < x_i \end{cases}
+
+Hake's (1998) *g* is the class's average gain over its average possible gain; the mean of the
+per-student :math:`g_i` leaves out the students whose pre score is the maximum (their possible
+gain is 0), and counts them; Marx & Cummings's (2007) *c* also scores a loss as a share of the
+possible loss, and leaves out the students at the maximum (or minimum) on both tests. Scores are
+measured from ``low`` (Marx & Cummings's percentages start at 0), so that ``x - low`` is the
+possible loss.
+
+References
+----------
+1. Hake, R. R. (1998). Interactive-engagement versus traditional methods: a six-thousand-student
+   survey of mechanics test data for introductory physics courses. *Am. J. Phys.* 66, 64–74.
+2. Marx, J. D., Cummings, K. (2007). Normalized change. *Am. J. Phys.* 75, 87–91.
+"""
+
+import numpy as np
+
+from .errors import InputError
+
+__all__ = ["normalised_gains"]
+
+
+def normalised_gains(pre, post, *, low=1.0, high=5.0):
+    r"""Hake's *g*, the mean per-student *g* and Marx–Cummings *c* of paired scores.
+
+    Parameters
+    ----------
+    pre, post : array_like, shape (n,)
+        Scores of the same students ``[points]``, within ``[low, high]``.
+    low, high : float, optional
+        Lowest and highest possible score ``[points]``; default 1 and 5.
+
+    Returns
+    -------
+    dict
+        ``g_hake``; ``g_mean`` and ``n_g`` (students it averages), ``n_at_max`` (left out: pre
+        at the maximum); ``c_marx`` and ``n_c`` (students it averages), ``n_c_dropped`` (left
+        out: the same extreme score on both tests). A value is ``nan`` when no student is left
+        to average (or, for ``g_hake``, the class's mean pre score is the maximum).
+
+    Raises
+    ------
+    InputError
+        If ``low >= high``, the arrays differ in length or hold scores outside the scale.
+
+    Notes
+    -----
+    Formulas in the module notes. Marx & Cummings (2007), Table I, scores a student with
+    pre = post = 100 % or 0 % as "drop"; any other unchanged student has *c* = 0.
+
+    Examples
+    --------
+    Three students on 0–100: 30 → 60 (g = c = 3/7), 60 → 40 (g = −20/40, c = −20/60) and
+    100 → 100 (left out of both). Class: (200/3 − 190/3) / (100 − 190/3) = 1/11.
+
+    >>> r = normalised_gains([30, 60, 100], [60, 40, 100], low=0, high=100)
+    >>> round(r["g_hake"], 6), round(r["g_mean"], 6), round(r["c_marx"], 6)
+    (0.090909, -0.035714, 0.047619)
+    >>> r["n_at_max"], r["n_c_dropped"]
+    (1, 1)
+    """
+    if not low < high:
+        raise InputError(f"low must be < high; got low={low!r}, high={high!r}")
+    x, y = np.asarray(pre, dtype=float).ravel(), np.asarray(post, dtype=float).ravel()
+    if x.shape != y.shape:
+        raise InputError(f"pre and post must have the same length; got {x.size} and {y.size}")
+    if ((x < low) | (x > high) | (y < low) | (y > high)).any():
+        raise InputError(f"scores must be within [{low:g}, {high:g}]")
+    mean_x, mean_y = x.mean(), y.mean()
+    g_hake = (mean_y - mean_x) / (high - mean_x) if mean_x < high else np.nan
+    room = high - x
+    at_max = room == 0
+    g_i = (y - x)[~at_max] / room[~at_max]
+    dropped = (x == y) & ((x == high) | (x == low))
+    up, down = (y > x) & ~dropped, (y < x) & ~dropped
+    c_i = np.zeros(x.size)
+    c_i[up] = (y - x)[up] / room[up]
+    c_i[down] = (y - x)[down] / (x - low)[down]
+    c_i = c_i[~dropped]
+    return {"g_hake": float(g_hake),
+            "g_mean": float(g_i.mean()) if g_i.size else float("nan"),
+            "n_g": int(g_i.size), "n_at_max": int(at_max.sum()),
+            "c_marx": float(c_i.mean()) if c_i.size else float("nan"),
+            "n_c": int(c_i.size), "n_c_dropped": int(dropped.sum())}
