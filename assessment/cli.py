@@ -52,6 +52,11 @@ def build_parser():
     rep.add_argument("--phase-column", help="column of the phase (default: phase, wave)")
     rep.add_argument("--strict-columns", action="store_true",
                      help="refuse columns that are neither keys nor mapped items")
+    rep.add_argument("--outcomes", help="ABET outcomes map CSV (columns outcome, evidence, "
+                                        "name, max_points, target)")
+    rep.add_argument("--gradebook", nargs="+", default=[],
+                     help="gradebook.csv file(s) written by grader grade (direct evidence; "
+                          "the folder of each names its lab)")
     chk = sub.add_parser("check", help="which df2 reproduce each published (F, p) pair")
     chk.add_argument("table", help="CSV with columns term, goal, F, p and optionally df1, df2")
     chk.add_argument("--max-df2", type=int, default=10_000, help="largest df2 tried")
@@ -88,7 +93,17 @@ def _report(args):
                          strict_columns=args.strict_columns)
     analysis = analyze(survey)
     inputs = [*args.survey, args.items] + ([args.labels] if args.labels else [])
-    files = write_report(analysis, args.out, inputs=inputs)
+    outcomes = None
+    if args.gradebook and not args.outcomes:
+        raise ValueError("--gradebook needs --outcomes MAP.csv (which questions measure which "
+                         "outcome)")
+    if args.outcomes:
+        from .abet import evaluate, load_gradebook, load_outcomes
+        outcomes = evaluate(load_outcomes(args.outcomes),
+                            [load_gradebook(p) for p in args.gradebook], analysis,
+                            map_path=args.outcomes)
+        inputs += [args.outcomes, *args.gradebook]
+    files = write_report(analysis, args.out, inputs=inputs, outcomes=outcomes)
     print(f"wrote {len(files)} files to {args.out} (report: {files[-3]}, {files[-2]})")
     return 0
 
