@@ -113,15 +113,19 @@ def f_table(analysis):
     Returns
     -------
     tuple of (list of str, list of list of str)
-        Header and rows; F is F(df1, df2) of the repeated-measures ANOVA.
+        Header and rows; F is F(df1, df2) of the repeated-measures ANOVA; with more than two
+        phases each cell also has the Greenhouse–Geisser p.
     """
-    header = ["Term"] + [f"{goal} F (p)" for goal in analysis.goals] + ["n"]
+    sphericity = len(analysis.phases) > 2       # then the Greenhouse-Geisser p beside p
+    label = "F (p; p_GG)" if sphericity else "F (p)"
+    header = ["Term"] + [f"{goal} {label}" for goal in analysis.goals] + ["n"]
     rows = []
     for term, pooled in _terms(analysis):
         cells, ns = [], []
         for goal in analysis.goals:
             r = analysis.row(term, goal, pooled=pooled)
-            cells.append(f"{fmt(r.get('F'))} ({fmt_p(r.get('p'))})")
+            gg = f"; {fmt_p(r.get('p_gg'))}" if sphericity else ""
+            cells.append(f"{fmt(r.get('F'))} ({fmt_p(r.get('p'))}{gg})")
             ns.append(str(r["n"]))
         rows.append([term] + cells + [ns[0] if len(set(ns)) == 1 else "/".join(ns)])
     return header, rows

@@ -124,3 +124,23 @@ def test_three_phase_report(tmp_path):
     assert (goal["df1"], goal["df2"]) == (2, 22)
     assert "pre mean (SD)" in (tmp_path / "o" / "means.md").read_text()
     assert "mid mean (SD)" in (tmp_path / "o" / "means.md").read_text()
+
+
+def test_three_phases_show_the_greenhouse_geisser_p_and_pairwise(tmp_path):
+    rng = np.random.default_rng(6)
+    lines = ["student_id,term,phase,Q1,Q2"]
+    for s in range(15):
+        base = rng.integers(1, 4)
+        for j, phase in enumerate(["Week 12", "week 1", "WEEK 6"]):   # file order is not time
+            lines.append(f"s{s},T1,{phase}," + ",".join(
+                str(int(np.clip(base + [2, 0, 1][j] + rng.integers(-1, 2), 1, 5)))
+                for _ in range(2)))
+    (tmp_path / "s.csv").write_text("\n".join(lines) + "\n")
+    (tmp_path / "i.csv").write_text("item,goal\nQ1,G\nQ2,G\n")
+    assert main(["-q", "report", str(tmp_path / "s.csv"), "--items", str(tmp_path / "i.csv"),
+                 "--out", str(tmp_path / "o")]) == 0
+    goal = json.loads((tmp_path / "o" / "report.json").read_text())["terms"][0]["goals"][0]
+    assert [(c["a"], c["b"]) for c in goal["pairwise"]] == [
+        ("week 1", "WEEK 6"), ("week 1", "Week 12"), ("WEEK 6", "Week 12")]
+    assert "G F (p; p_GG)" in (tmp_path / "o" / "f_tests.md").read_text()
+    assert "## Pairwise comparisons (Holm)" in (tmp_path / "o" / "report.md").read_text()
