@@ -38,7 +38,6 @@ References
 """
 
 import numpy as np
-from scipy import special
 from scipy import stats as _st
 
 from .errors import InputError

@@ -15,7 +15,6 @@ that is not a score, phases whose order is not known from their names, or a miss
 an :class:`~assessment.errors.InputError` naming file, row and column.
 """
 
-import logging
 import os
 from dataclasses import dataclass, field
 
@@ -30,8 +29,6 @@ from .table import read_table
 
 __all__ = ["ItemMap", "Survey", "load_items", "load_survey", "survey_from_arrays",
            "KEY_COLUMNS", "DUPLICATES"]
-
-log = logging.getLogger(__name__)
 
 KEY_COLUMNS = ("student_id", "term", "phase")
 """The key of a row: student × term × phase."""

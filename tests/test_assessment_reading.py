@@ -1,7 +1,6 @@
 """The vectorised reader, text answers and phase order: what a coordinator's file can hold."""
 
 import csv
-import io
 
 import numpy as np
 import pytest
