@@ -1,8 +1,8 @@
 """Per-item descriptives: mean and SD of every item in every term and phase.
 
 One job: the per-item table of the report, from every answer of the phase (not only the
-students paired for the goal analysis), by weighted ``np.bincount`` over term × phase, so that a
-survey of millions of rows needs one pass per item.
+students paired for the goal analysis), one term × phase block of whole rows at a time, so that
+a survey of millions of rows is read once.
 """
 
 import numpy as np
@@ -37,24 +37,30 @@ def item_table(survey):
     column = {item: j for j, item in enumerate(survey.items)}
     header = (["Term", "Goal", "Item"] + [f"{p} M (SD)" for p in survey.phases]
               + [f"n {p}" for p in survey.phases])
-    stats = {}
-    for item, j in column.items():
-        x = survey.scores[:, j]
-        ok = ~np.isnan(x)
-        size = n_terms * k
-        n = np.bincount(label[ok], minlength=size)
-        s = np.bincount(label[ok], weights=x[ok], minlength=size)
-        mean = np.divide(s, n, out=np.full(size, np.nan), where=n > 0)
-        dev = x[ok] - mean[label[ok]]
-        ss = np.bincount(label[ok], weights=dev * dev, minlength=size)
-        sd = np.sqrt(np.divide(ss, n - 1, out=np.full(size, np.nan), where=n > 1))
-        stats[item] = (n.reshape(n_terms, k), mean.reshape(n_terms, k), sd.reshape(n_terms, k))
+    n = np.zeros((n_terms, k, len(column)))
+    mean = np.full((n_terms, k, len(column)), np.nan)
+    sd = np.full((n_terms, k, len(column)), np.nan)
+    # a term x phase block at a time: whole rows gathered (a column of the row-major score
+    # matrix would stride through all of it once per item)
+    order = np.argsort(label, kind="stable")
+    bounds = np.concatenate([[0], np.cumsum(np.bincount(label, minlength=n_terms * k))])
+    for b in range(n_terms * k):
+        X = survey.scores[order[bounds[b]:bounds[b + 1]]]
+        ok = ~np.isnan(X)
+        count = ok.sum(0)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            m = np.where(ok, X, 0.0).sum(0) / count
+            dev = np.where(ok, X - m, 0.0)
+            var = np.einsum("ij,ij->j", dev, dev) / (count - 1)
+        t, j = divmod(b, k)
+        n[t, j], mean[t, j] = count, m
+        sd[t, j] = np.where(count > 1, np.sqrt(np.maximum(var, 0.0)), np.nan)
     rows = []
     for t, term in enumerate(survey.terms):
         for goal, items in survey.item_map.goals.items():
             for item in (i for i in items if i in column):
-                n, mean, sd = (a[t] for a in stats[item])
+                j = column[item]
                 cells = [f"{m:.2f} ({s:.2f})" if c > 1 else (f"{m:.2f} (–)" if c else "–")
-                         for m, s, c in zip(mean, sd, n)]
-                rows.append([term, goal, item] + cells + [str(int(c)) for c in n])
+                         for m, s, c in zip(mean[t, :, j], sd[t, :, j], n[t, :, j])]
+                rows.append([term, goal, item] + cells + [str(int(c)) for c in n[t, :, j]])
     return header, rows

@@ -161,3 +161,25 @@ def test_goal_without_items_is_a_note(tmp_path):
     a = analyze(load_survey(*write(tmp_path, text)))
     assert a.goals == ["A"]
     assert any("goal 'B': none of its items (Q3)" in note for note in a.notes)
+
+
+def test_item_table_against_pandas_groupby(tmp_path):
+    import pandas as pd
+
+    from assessment.items import item_table
+
+    rng = np.random.default_rng(21)
+    lines = ["student_id,term,phase,Q1,Q2,Q3"]
+    for s in range(40):
+        for term in ("F1", "F2"):
+            for phase in ("post", "pre"):
+                cells = [str(v) if rng.random() > 0.1 else "" for v in rng.integers(1, 6, 3)]
+                lines.append(f"s{s},{term},{phase}," + ",".join(cells))
+    s, i = write(tmp_path, "\n".join(lines) + "\n")
+    header, rows = item_table(load_survey(s, i))
+    frame = pd.read_csv(s)
+    for term, goal, item, pre, post, n_pre, n_post in rows:
+        for phase, cell, n in (("pre", pre, n_pre), ("post", post, n_post)):
+            x = frame[(frame.term == term) & (frame.phase == phase)][item].dropna()
+            assert cell == f"{x.mean():.2f} ({x.std(ddof=1):.2f})" and int(n) == len(x)
+    assert header[3:5] == ["pre M (SD)", "post M (SD)"]
