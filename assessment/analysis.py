@@ -14,6 +14,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from . import stats
+from .gains import normalised_gains
+from .intervals import d_av_interval, d_z_interval, feldt_interval
+from .items import item_table
 from .paired import POOLED, goal_scores
 
 __all__ = ["Analysis", "analyze", "analyze_scores", "JSON_FIELDS", "to_json_dict"]
@@ -21,8 +24,10 @@ __all__ = ["Analysis", "analyze", "analyze_scores", "JSON_FIELDS", "to_json_dict
 log = logging.getLogger(__name__)
 
 JSON_FIELDS = ("goal", "n", "pre_mean", "pre_sd", "post_mean", "post_sd", "F", "df1", "df2",
-               "p", "t", "d_z", "d_av", "g_av", "wilcoxon_W", "wilcoxon_p", "p_holm",
-               "alpha_pre", "alpha_post", "improvement_pct")
+               "p", "p_gg", "t", "d_z", "d_z_ci", "d_av", "d_av_ci", "g_av", "g_av_ci",
+               "d_av_lakens", "g_hake", "g_mean", "n_at_max", "c_marx", "wilcoxon_W",
+               "wilcoxon_p", "p_holm", "alpha_pre", "alpha_pre_ci", "alpha_post",
+               "alpha_post_ci", "improvement_pct", "pairwise")
 """Keys of each goal in ``report.json``, in order."""
 
 
@@ -49,6 +54,14 @@ class Analysis:
         Top of the scale ``[points]``.
     scores : list of GoalScores
         The paired scores the rows were computed from (for plots).
+    excluded : list of tuple of str
+        ``(student_id, term, reason)`` of every student left out of a goal (one entry per
+        student and reason) and of every row dropped as a repeat, in term order.
+    scale_min : float
+        Bottom of the scale ``[points]``.
+    item_table : tuple or None
+        Per-item descriptives (:func:`assessment.items.item_table`), when analysed from a
+        survey.
     """
 
     rows: list
@@ -58,14 +71,20 @@ class Analysis:
     notes: list = field(default_factory=list)
     scale_max: float = 5.0
     scores: list = field(default_factory=list)
+    excluded: list = field(default_factory=list)
+    scale_min: float = 1.0
+    item_table: tuple = None
 
-    def row(self, term, goal):
+    def row(self, term, goal, *, pooled=False):
         """Return the row of ``term`` and ``goal``.
 
         Parameters
         ----------
         term, goal : str
-            Keys (use :data:`assessment.paired.POOLED` for the pooled term).
+            Keys.
+        pooled : bool, optional
+            The row of all terms pooled (then ``term`` is ignored); default False, so that a
+            term named ``pooled`` is never mistaken for it.
 
         Returns
         -------
@@ -78,7 +97,8 @@ class Analysis:
             If there is no such row.
         """
         for row in self.rows:
-            if row["term"] == term and row["goal"] == goal:
+            if row["goal"] == goal and row["pooled"] == pooled and (
+                    pooled or row["term"] == term):
                 return row
         raise KeyError((term, goal))
 
@@ -97,10 +117,11 @@ def _alpha(g, j):
     return stats.cronbach_alpha(g.items[:, j])
 
 
-def _one(g, scale_max):
+def _one(g, scale_min, scale_max):
     """The statistics of one GoalScores as a row, and notes about it."""
     label = f"{g.term}, {g.goal}"
-    row = {"term": g.term, "goal": g.goal, "phases": g.phases, "n": int(g.values.shape[0]),
+    row = {"term": g.term, "pooled": g.pooled, "goal": g.goal, "phases": g.phases,
+           "n": int(g.values.shape[0]),
            "n_incomplete": g.n_incomplete, "n_missing": g.n_missing}
     notes = []
     if g.n_incomplete or g.n_missing:
@@ -116,6 +137,10 @@ def _one(g, scale_max):
     t = stats.paired_t(pre, post)
     w = stats.wilcoxon(pre, post)
     alphas = {phase: _alpha(g, j) for j, phase in enumerate(g.phases)}
+    effects = stats.effect_sizes(pre, post)
+    n, m = row["n"], g.item_sums[0].shape[1] if g.item_sums is not None else g.items.shape[2]
+    d_z_ci = d_z_interval(effects["d_z"], n)
+    gains = normalised_gains(pre, post, low=scale_min, high=scale_max)
     row.update({
         "means": desc["mean"], "sds": desc["sd"],
         "pre_mean": desc["mean"][0], "pre_sd": desc["sd"][0],
@@ -124,13 +149,24 @@ def _one(g, scale_max):
                                         "mauchly_W", "mauchly_p")},
         "t": t["t"], "t_p": t["p"], "mean_diff": t["mean_diff"], "sd_diff": t["sd_diff"],
         "ci_low": t["ci_low"], "ci_high": t["ci_high"],
-        **stats.effect_sizes(pre, post),
+        **effects, "d_z_ci": list(d_z_ci),
+        "d_av_ci": list(d_av_interval(d_z_ci, t["sd_diff"], effects["sd_av"])),
+        "g_av_ci": list(d_av_interval(d_z_ci, t["sd_diff"], effects["sd_av"],
+                                      j=stats.hedges_j(n))),
+        **gains,
+        "alpha_pre_ci": list(feldt_interval(alphas[g.phases[0]], n, m)),
+        "alpha_post_ci": list(feldt_interval(alphas[g.phases[-1]], n, m)),
+        "pairwise": stats.pairwise_t(Y, g.phases) if len(g.phases) > 2 else None,
         "wilcoxon_W": w["W"], "wilcoxon_p": w["p"], "wilcoxon_method": w["method"],
         "n_zero": w["n_zero"],
         "alpha": alphas, "alpha_pre": alphas[g.phases[0]], "alpha_post": alphas[g.phases[-1]],
         "improvement_pct": float(stats.improvement(desc["mean"][0], desc["mean"][-1],
                                                    scale_max=scale_max)),
     })
+    if gains["n_at_max"]:
+        notes.append(f"{label}: {gains['n_at_max']} student(s) at the maximum {scale_max:g} "
+                     f"in {g.phases[0]} left out of the mean per-student gain g_mean "
+                     "(no gain possible); Hake's class g counts them")
     if t["sd_diff"] == 0:
         notes.append(f"{label}: every student changed by the same amount "
                      f"({t['mean_diff']:+.3g}); F = t = {row['F']:g}, p = {row['p']:g} by "
@@ -149,7 +185,7 @@ def _one(g, scale_max):
     return row, notes
 
 
-def analyze_scores(scores, *, scale_max=5.0):
+def analyze_scores(scores, *, scale_max=5.0, scale_min=1.0):
     """Compute every statistic for a list of paired goal scores.
 
     Parameters
@@ -157,7 +193,10 @@ def analyze_scores(scores, *, scale_max=5.0):
     scores : list of GoalScores
         As returned by :func:`assessment.paired.goal_scores`.
     scale_max : float, optional
-        Top of the scale ``[points]`` for the improvement figure; default 5.
+        Top of the scale ``[points]`` for the improvement figure and the normalised gains;
+        default 5.
+    scale_min : float, optional
+        Bottom of the scale ``[points]`` (Marx–Cummings's possible loss); default 1.
 
     Returns
     -------
@@ -176,27 +215,37 @@ def analyze_scores(scores, *, scale_max=5.0):
     """
     rows, notes = [], []
     for g in scores:
-        row, more = _one(g, scale_max)
+        row, more = _one(g, scale_min, scale_max)
         rows.append(row)
         notes.extend(more)
-    terms = list(dict.fromkeys(r["term"] for r in rows))
-    for term in terms:
-        family = [r for r in rows if r["term"] == term and "p" in r]
+    families = list(dict.fromkeys((r["pooled"], r["term"]) for r in rows))
+    for key in families:
+        family = [r for r in rows if (r["pooled"], r["term"]) == key and "p" in r]
         if family:
             # p_gg = p with two phases; with more, Holm runs on the sphericity-corrected p
             for r, adjusted in zip(family, stats.holm([r["p_gg"] for r in family])):
                 r["p_holm"] = float(adjusted)
     for r in rows:
-        if r["term"] == POOLED and "p" in r:
+        if r["pooled"] and "p" in r:
             gains = [x["improvement_pct"] for x in rows
-                     if x["goal"] == r["goal"] and x["term"] != POOLED and "p" in x]
+                     if x["goal"] == r["goal"] and not x["pooled"] and "p" in x]
             r["improvement_pct"] = float(np.mean(gains))
     for note in notes:
         log.warning(note)
     phases = scores[0].phases if scores else []
     goals = list(dict.fromkeys(g.goal for g in scores))
-    return Analysis(rows, phases, [t for t in terms if t != POOLED], goals, notes, scale_max,
-                    list(scores))
+    terms = [term for pooled, term in families if not pooled]
+    return Analysis(rows, phases, terms, goals, notes, scale_max, list(scores),
+                    _excluded(scores), scale_min)
+
+
+def _excluded(scores):
+    """Every ``(student_id, term, reason)`` of the terms' scores, each once, in term order."""
+    seen = {}
+    for g in scores:
+        for student, reason in (g.excluded or []) if not g.pooled else []:
+            seen.setdefault((g.term, student, reason), None)
+    return [(student, term, reason) for term, student, reason in seen]
 
 
 def analyze(survey, *, scale_max=None):
@@ -225,13 +274,20 @@ def analyze(survey, *, scale_max=None):
     30.0
     """
     result = analyze_scores(goal_scores(survey),
-                            scale_max=survey.scale[1] if scale_max is None else scale_max)
+                            scale_max=survey.scale[1] if scale_max is None else scale_max,
+                            scale_min=survey.scale[0])
     result.notes[:0] = list(survey.notes)
+    result.excluded += list(survey.dropped)
+    result.item_table = item_table(survey)
     return result
 
 
 def _clean(value):
-    """A JSON-safe number: non-finite floats become ``None``."""
+    """A JSON-safe value: non-finite floats become ``None``, also inside lists and dicts."""
+    if isinstance(value, (list, tuple)):
+        return [_clean(v) for v in value]
+    if isinstance(value, dict):
+        return {k: _clean(v) for k, v in value.items()}
     if isinstance(value, (float, np.floating)):
         return float(value) if math.isfinite(value) else None
     if isinstance(value, np.integer):
@@ -263,11 +319,11 @@ def to_json_dict(analysis):
     >>> d["terms"][0]["goals"][0]["F"], d["pooled"]   # same gain for all: F infinite
     (None, None)
     """
-    def term_dict(term):
+    def term_dict(term, pooled=False):
         goals = [{key: _clean(r.get(key)) for key in JSON_FIELDS}
-                 for r in analysis.rows if r["term"] == term]
+                 for r in analysis.rows if r["pooled"] == pooled and (pooled or r["term"] == term)]
         return {"term": term, "goals": goals}
 
-    pooled = any(r["term"] == POOLED for r in analysis.rows)
+    pooled = any(r["pooled"] for r in analysis.rows)
     return {"terms": [term_dict(t) for t in analysis.terms],
-            "pooled": term_dict(POOLED) if pooled else None}
+            "pooled": term_dict(POOLED, True) if pooled else None}

@@ -14,7 +14,7 @@ from .paired import POOLED
 __all__ = ["means_table", "f_table", "statistics_table", "check_table_rows", "to_markdown",
            "write_csv", "fmt_p", "fmt"]
 
-_STAT_COLUMNS = ("term", "goal", "n", "n_incomplete", "n_missing", "pre_mean", "pre_sd",
+_STAT_COLUMNS = ("term", "pooled", "goal", "n", "n_incomplete", "n_missing", "pre_mean", "pre_sd",
                  "post_mean", "post_sd", "mean_diff", "ci_low", "ci_high", "F", "df1", "df2",
                  "p", "eps_gg", "p_gg", "mauchly_W", "mauchly_p", "t", "t_p", "d_z", "d_av",
                  "g_av", "wilcoxon_W", "wilcoxon_p", "wilcoxon_method", "n_zero", "p_holm",
@@ -72,9 +72,9 @@ def fmt_p(p):
 
 
 def _terms(analysis):
-    """Terms in table order, pooled last if present."""
-    pooled = [POOLED] if any(r["term"] == POOLED for r in analysis.rows) else []
-    return list(analysis.terms) + pooled
+    """``(label, pooled)`` of the terms in table order, pooled last if present."""
+    pooled = [(POOLED, True)] if any(r["pooled"] for r in analysis.rows) else []
+    return [(term, False) for term in analysis.terms] + pooled
 
 
 def means_table(analysis):
@@ -92,11 +92,11 @@ def means_table(analysis):
     """
     header = ["Term", "Phase"] + list(analysis.goals)
     rows = []
-    for term in _terms(analysis):
+    for term, pooled in _terms(analysis):
         for j, phase in enumerate(analysis.phases):
             cells = []
             for goal in analysis.goals:
-                r = analysis.row(term, goal)
+                r = analysis.row(term, goal, pooled=pooled)
                 cells.append(f"{fmt(r['means'][j])} ({fmt(r['sds'][j])})" if "means" in r else "–")
             rows.append([term, f"{phase} mean (SD)"] + cells)
     return header, rows
@@ -113,15 +113,19 @@ def f_table(analysis):
     Returns
     -------
     tuple of (list of str, list of list of str)
-        Header and rows; F is F(df1, df2) of the repeated-measures ANOVA.
+        Header and rows; F is F(df1, df2) of the repeated-measures ANOVA; with more than two
+        phases each cell also has the Greenhouse–Geisser p.
     """
-    header = ["Term"] + [f"{goal} F (p)" for goal in analysis.goals] + ["n"]
+    sphericity = len(analysis.phases) > 2       # then the Greenhouse-Geisser p beside p
+    label = "F (p; p_GG)" if sphericity else "F (p)"
+    header = ["Term"] + [f"{goal} {label}" for goal in analysis.goals] + ["n"]
     rows = []
-    for term in _terms(analysis):
+    for term, pooled in _terms(analysis):
         cells, ns = [], []
         for goal in analysis.goals:
-            r = analysis.row(term, goal)
-            cells.append(f"{fmt(r.get('F'))} ({fmt_p(r.get('p'))})")
+            r = analysis.row(term, goal, pooled=pooled)
+            gg = f"; {fmt_p(r.get('p_gg'))}" if sphericity else ""
+            cells.append(f"{fmt(r.get('F'))} ({fmt_p(r.get('p'))}{gg})")
             ns.append(str(r["n"]))
         rows.append([term] + cells + [ns[0] if len(set(ns)) == 1 else "/".join(ns)])
     return header, rows
@@ -164,13 +168,18 @@ def check_table_rows(terms):
     """
     from .consistency import format_ranges
 
-    header = ["term", "goal", "F", "p", "df1", "feasible df2", "term df2", "term n", "verdict"]
+    header = ["term", "goal", "F", "p", "df1", "df2", "feasible df2", "term df2", "term n",
+              "verdict"]
     rows = []
     for t in terms:
         common = format_ranges(t.df2, open_end=t.max_df2)
         n = format_ranges(t.n, open_end=t.max_df2 // t.df1 + 1)
         for pair in t.pairs:
-            if not pair.possible:
+            if pair.df2_reported is not None and not pair.possible and pair.df2.size:
+                lo, hi = pair.p_at_df2
+                verdict = (f"inconsistent at the reported df2 = {pair.df2_reported}: p = "
+                           + (f"{lo:.4f}" if lo == hi else f"{lo:.4f}–{hi:.4f}"))
+            elif not pair.possible:
                 verdict = _impossible(pair)
                 if pair.p_at_term:
                     lo, hi = pair.p_at_term
@@ -179,7 +188,10 @@ def check_table_rows(terms):
                 verdict = "no df2 common to the term"
             else:
                 verdict = "consistent"
+            if pair.decision_error:
+                verdict += "; decision error: significance at .05 flips"
             rows.append([t.term, pair.goal, pair.F, pair.p, str(pair.df1),
+                         "" if pair.df2_reported is None else str(pair.df2_reported),
                          format_ranges(pair.df2, open_end=t.max_df2), common, n, verdict])
     return header, rows
 

@@ -45,11 +45,26 @@ def test_report_json_has_exactly_the_listed_keys(report_dir):
     assert fall08_tb["p"] == pytest.approx(st.f.sf(fall08_tb["F"], 1, fall08_tb["n"] - 1))
 
 
-def test_report_md_is_one_page_with_both_tables(report_dir):
+def test_report_md_has_both_tables_apa_sentences_and_items(report_dir):
     text = (report_dir / "report.md").read_text()
     assert "## Mean (SD)" in text and "## F (p)" in text
     assert "| Fall 2008 | pre mean (SD) | 3.23 (0.50) | 4.34 (0.41) |" in text
-    assert len(text.splitlines()) < 90
+    data = json.loads((report_dir / "report.json").read_text())
+    g = data["terms"][0]["goals"][0]
+    # the sentence carries the JSON's own numbers, APA style (p without its leading zero)
+    sentence = (f"- Fall 2008, Personal Growth (n = {g['n']}): pre M = {g['pre_mean']:.2f} "
+                f"(SD = {g['pre_sd']:.2f}), post M = {g['post_mean']:.2f} (SD = "
+                f"{g['post_sd']:.2f}); F(1, {g['df2']}) = {g['F']:.2f}, p = "
+                f"{f'{g[chr(112)]:.3f}'[1:]}, d_z = {g['d_z']:.2f}, 95 % CI "
+                f"[{g['d_z_ci'][0]:.2f}, {g['d_z_ci'][1]:.2f}], Hake's g = {g['g_hake']:.2f}.")
+    assert sentence in text
+    assert "| Fall 2008 | Personal Growth | Q1 |" in text           # per-item table
+
+
+def test_report_html_is_self_contained(report_dir):
+    page = (report_dir / "report.html").read_text()
+    assert page.count('src="data:image/png;base64,') == 2
+    assert "src=\"means.png\"" not in page and "<table>" in page
 
 
 def test_means_csv_layout_like_table_3_1(report_dir):
@@ -65,7 +80,8 @@ def test_bad_input_exits_2_with_one_line(tmp_path, capsys):
                  "--out", str(tmp_path / "o")])
     err = capsys.readouterr().err.strip().splitlines()
     assert code == 2 and len(err) == 1
-    assert err[0].endswith("s.csv, row 2, column Q1: score 'x' is not a number")
+    assert err[0].startswith(f"assessment: error: {bad}, row 2, column Q1: answer 'x' is not a "
+                             "number nor a label")
 
 
 def test_never_overwrites_an_input_file(tmp_path, capsys):
@@ -108,3 +124,23 @@ def test_three_phase_report(tmp_path):
     assert (goal["df1"], goal["df2"]) == (2, 22)
     assert "pre mean (SD)" in (tmp_path / "o" / "means.md").read_text()
     assert "mid mean (SD)" in (tmp_path / "o" / "means.md").read_text()
+
+
+def test_three_phases_show_the_greenhouse_geisser_p_and_pairwise(tmp_path):
+    rng = np.random.default_rng(6)
+    lines = ["student_id,term,phase,Q1,Q2"]
+    for s in range(15):
+        base = rng.integers(1, 4)
+        for j, phase in enumerate(["Week 12", "week 1", "WEEK 6"]):   # file order is not time
+            lines.append(f"s{s},T1,{phase}," + ",".join(
+                str(int(np.clip(base + [2, 0, 1][j] + rng.integers(-1, 2), 1, 5)))
+                for _ in range(2)))
+    (tmp_path / "s.csv").write_text("\n".join(lines) + "\n")
+    (tmp_path / "i.csv").write_text("item,goal\nQ1,G\nQ2,G\n")
+    assert main(["-q", "report", str(tmp_path / "s.csv"), "--items", str(tmp_path / "i.csv"),
+                 "--out", str(tmp_path / "o")]) == 0
+    goal = json.loads((tmp_path / "o" / "report.json").read_text())["terms"][0]["goals"][0]
+    assert [(c["a"], c["b"]) for c in goal["pairwise"]] == [
+        ("week 1", "WEEK 6"), ("week 1", "Week 12"), ("WEEK 6", "Week 12")]
+    assert "G F (p; p_GG)" in (tmp_path / "o" / "f_tests.md").read_text()
+    assert "## Pairwise comparisons (Holm)" in (tmp_path / "o" / "report.md").read_text()
