@@ -38,6 +38,9 @@ demo: $(STAMP)
 		MPLBACKEND=Agg $(PY) -m grader grade $$lab $$lab/submissions --out out/grades/$$name || exit 1; \
 		cat out/grades/$$name/gradebook.csv; \
 	done
+	MPLBACKEND=Agg $(PY) -m assessment report assessment/data/sample_survey.csv \
+		--items assessment/data/sample_items.csv --outcomes assessment/data/sample_outcomes.csv \
+		--gradebook out/grades/*/gradebook.csv --out out/assessment-abet
 
 test: $(STAMP)
 	MPLBACKEND=Agg $(PY) -m pytest
