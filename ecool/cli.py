@@ -13,6 +13,7 @@ from .controllers import TABLE_A1_P_ONLY, TABLE_A1_PID
 from .parameters import ParameterError
 from .plant import FIDELITIES, THERMAL_MODELS
 from .profiles import ProfileError, engine_test, read_profile_csv
+from .simulate import SimulationError
 
 __all__ = ["main"]
 
@@ -33,9 +34,17 @@ def _controller(name, profile, configuration):
     return lqr_controller(profile)
 
 
+def _rtol(text):
+    """``--rtol`` as a number (its range is checked by ``simulate``)."""
+    try:
+        return float(text)
+    except (TypeError, ValueError):
+        raise ValueError(f"--rtol must be a number; got {text!r}") from None
+
+
 def simulate_command(*, test=None, profile=None, controller="pid", fidelity="reduced",
                      delay_cells=0, thermal="two_node", configuration="thesis", out, plot=None,
-                     force=False):
+                     force=False, method="LSODA", rtol=1e-8):
     """Simulate one run and write RUN.csv (and a figure).
 
     Returns
@@ -50,7 +59,8 @@ def simulate_command(*, test=None, profile=None, controller="pid", fidelity="red
         if path and os.path.exists(path) and not force:
             raise FileExistsError(f"{path}: exists; refusing to overwrite (pass --force)")
     run = simulate(prof, _controller(controller, prof, configuration), fidelity=fidelity,
-                   delay_cells=delay_cells, thermal=thermal, configuration=configuration)
+                   delay_cells=delay_cells, thermal=thermal, configuration=configuration,
+                   method=method, rtol=rtol)
     run.to_csv(out, overwrite=force)
     if plot:
         plot_run(run).savefig(plot, dpi=110)
@@ -114,6 +124,10 @@ def build_parser():
                      help="eq. (2.1)-(2.2) or the five-node network of Appendix G")
     sim.add_argument("--configuration", choices=("thesis", "future"), default="thesis",
                      help="engine pump + wax thermostat, or hydraulic pump + electric valve")
+    sim.add_argument("--method", default="LSODA",
+                     help="integrator: LSODA (default), BDF or Radau")
+    sim.add_argument("--rtol", default="1e-8",
+                     help="relative tolerance of the integrator, 1e-12 to 1e-2 (default 1e-8)")
     sim.add_argument("--out", required=True, help="RUN.csv to write")
     sim.add_argument("--plot", help="figure (PNG) to write")
     sim.add_argument("--force", action="store_true", help="overwrite existing outputs")
@@ -135,7 +149,8 @@ def main(argv=None):
             simulate_command(test=args.test, profile=args.profile, controller=args.controller,
                              fidelity=args.fidelity, delay_cells=args.delay_cells,
                              thermal=args.thermal, configuration=args.configuration,
-                             out=args.out, plot=args.plot, force=args.force)
+                             out=args.out, plot=args.plot, force=args.force,
+                             method=args.method, rtol=_rtol(args.rtol))
         elif args.command == "validate":
             validate_command(out=args.out)
         else:
@@ -143,4 +158,7 @@ def main(argv=None):
     except (ProfileError, ParameterError, FileExistsError, ValueError, OSError) as exc:
         print(f"ecool {args.command}: error: {exc}", file=sys.stderr)
         return 2
+    except SimulationError as exc:      # the input was valid; the integration failed
+        print(f"ecool {args.command}: simulation failed: {exc}", file=sys.stderr)
+        return 1
     return 0

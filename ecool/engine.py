@@ -4,9 +4,22 @@ The thesis estimates ``Q_in`` "proportional to the rated engine power output for
 engine speed and load" (Appendix G) without the map itself; it publishes six (speed, Q_in)
 pairs (Section 2.5 and Table 2.3), which a straight line fits within 1.1 %. The coolant pump is
 engine driven; its flow ``m_c = f(omega_e)`` is not given and is taken proportional to speed.
+
+The line has a negative intercept: it crosses zero at 258 rpm. Its valid range starts at
+:data:`ENGINE_SPEED_MIN_RPM` (500 rpm), where it gives 1.59 kW with a standard error of 90 W
+(6 %) from the six points; at 400 rpm that error is 10 %, at 300 rpm 37 %, and below 258 rpm
+the "heat input" would cool the engine. 500 rpm is also below any running speed of the
+thesis's engine (its idle in Table A.2 is 870-896 rpm). Below it :func:`heat_input` refuses.
+The fit's points span 890-2243 rpm and Table A.2 runs to 2500 rpm; above that it is an
+extrapolation of a straight line.
 """
 
-__all__ = ["heat_input", "coolant_flow"]
+from .units import rpm_to_rad_s
+
+__all__ = ["heat_input", "coolant_flow", "ENGINE_SPEED_MIN", "ENGINE_SPEED_MIN_RPM"]
+
+ENGINE_SPEED_MIN_RPM = 500.0                            # rpm, see the module notes
+ENGINE_SPEED_MIN = rpm_to_rad_s(ENGINE_SPEED_MIN_RPM)   # rad/s
 
 
 def heat_input(omega_e, p, load_torque=0.0):
@@ -17,7 +30,7 @@ def heat_input(omega_e, p, load_torque=0.0):
     Parameters
     ----------
     omega_e : float
-        Engine speed [rad/s], > 0.
+        Engine speed [rad/s], at least ``ENGINE_SPEED_MIN`` (500 rpm).
     p : PlantParameters
         Uses ``q_in_0`` [W], ``q_in_1`` [W s/rad], ``load_heat_ratio`` [-].
     load_torque : float, optional
@@ -26,7 +39,13 @@ def heat_input(omega_e, p, load_torque=0.0):
     Returns
     -------
     float
-        Heat rate [W].
+        Heat rate [W], > 0.
+
+    Raises
+    ------
+    ValueError
+        Below the fit's valid range, for a negative load, or if parameters other than the
+        thesis's make the heat input non-positive.
 
     Examples
     --------
@@ -35,11 +54,17 @@ def heat_input(omega_e, p, load_torque=0.0):
     >>> round(heat_input(rpm_to_rad_s(1890), PlantParameters()) / 1e3, 1)  # Table 2.3: 10.67 kW
     10.7
     """
-    if not omega_e > 0:
-        raise ValueError(f"omega_e must be > 0 rad/s; got {omega_e!r}")
+    if not omega_e >= ENGINE_SPEED_MIN:
+        raise ValueError(f"omega_e must be >= {ENGINE_SPEED_MIN:.2f} rad/s "
+                         f"({ENGINE_SPEED_MIN_RPM:.0f} rpm, the low end of the Q_in fit); "
+                         f"got {omega_e!r}")
     if not load_torque >= 0:
         raise ValueError(f"load_torque must be >= 0 N m; got {load_torque!r}")
-    return p.q_in_0 + p.q_in_1 * omega_e + p.load_heat_ratio * load_torque * omega_e
+    q_in = p.q_in_0 + p.q_in_1 * omega_e + p.load_heat_ratio * load_torque * omega_e
+    if not q_in > 0:
+        raise ValueError(f"heat input must be > 0 W; q_in_0 = {p.q_in_0!r} W and q_in_1 = "
+                         f"{p.q_in_1!r} W s/rad give {q_in!r} W at omega_e = {omega_e!r} rad/s")
+    return q_in
 
 
 def coolant_flow(omega_e, p):

@@ -30,7 +30,8 @@ References
 import math
 from dataclasses import dataclass, field
 
-__all__ = ["FiveNodeParameters", "resistances", "five_node_rates", "FIVE_NODE_STATES"]
+__all__ = ["FiveNodeParameters", "resistances", "ambient_flows", "five_node_rates",
+           "FIVE_NODE_STATES"]
 
 SIGMA = 5.670374419e-8  # W/(m^2 K^4), Stefan-Boltzmann constant (CODATA 2018)
 FIVE_NODE_STATES = ("T_C", "T_rin", "T_rout")
@@ -127,6 +128,26 @@ def capacities(p, f):
             "T_rin": c_rad_coolant / 2, "T_rout": c_rad_coolant / 2, "T_r": p.C_r - c_rad_coolant}
 
 
+def ambient_flows(t_e, t_r, g, p):
+    """Heat leaving the network to the ambient [W]: block R4, fan air R8, ram air R9.
+
+    Parameters
+    ----------
+    t_e, t_r : float
+        Engine block and radiator block temperatures [K].
+    g : dict
+        Conductances from :func:`resistances`.
+    p : PlantParameters
+        Uses ``T_inf`` [K].
+
+    Returns
+    -------
+    q_block, q_fan, q_ram : float
+        ``G4 (T_e - T_inf)``, ``G8 (T_r - T_inf)`` and ``G9 (T_r - T_inf)`` [W].
+    """
+    return g["G4"] * (t_e - p.T_inf), g["G8"] * (t_r - p.T_inf), g["G9"] * (t_r - p.T_inf)
+
+
 def five_node_rates(temps, q_in, g, p, caps):
     """Temperature derivatives and heat flows of the network.
 
@@ -150,8 +171,7 @@ def five_node_rates(temps, q_in, g, p, caps):
         Heat leaving to the ambient [W] (block loss R4, fan R8, ram air R9).
     """
     t_e, t_c, t_in, t_out, t_r = temps
-    amb = p.T_inf
-    q4, q8, q9 = g["G4"] * (t_e - amb), g["G8"] * (t_r - amb), g["G9"] * (t_r - amb)
+    q4, q8, q9 = ambient_flows(t_e, t_r, g, p)
     d_e = (q_in - g["G1"] * (t_e - t_c) - q4) / caps["T_e"]
     d_c = (-g["G1"] * (t_c - t_e) - g["G2"] * (t_c - t_in) - g["G3"] * (t_c - t_out)) / caps["T_C"]
     d_in = (-g["G2"] * (t_in - t_c) - g["G6"] * (t_in - t_r) - g["G5"] * (t_in - t_out)) / caps["T_rin"]

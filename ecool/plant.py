@@ -18,16 +18,19 @@ reference): the fan and ram-air terms act on ``T_r - T_inf``; the thermostat of
 well-mixed cells in series (volume ``V_rad``, their heat capacity taken out of ``C_r``), the
 transport delay the thesis names as missing (Section 2.5). ``N = 0`` is eq. (2.1)-(2.2) exactly.
 
-Three quadrature states integrate the heat in, the heat out and the hydraulic energy, so
-that the energy account of a run is exact to solver tolerance.
+One quadrature state integrates the hydraulic energy (eq. 2.19). The heat flows are not
+integrated by the solver: :meth:`Plant.boundary_flows` gives each of them at a state, and
+``SimulationResult.energy_balance`` integrates them along the trajectory and sets them
+against the heat stored in the temperatures, an account the solver's own bookkeeping cannot
+close by construction.
 """
 
 
 import numpy as np
 
 from . import five_node
-from .hydraulics import (coil_current_rate, fan_acceleration, flow_force_coefficients,
-                         solenoid_force, steady_drive_map, valve_flow)
+from .hydraulics import (coil_current_rate, fan_acceleration, fan_load_torque,
+                         flow_force_coefficients, solenoid_force, steady_drive_map, valve_flow)
 from .interpolation import MonotoneCubic
 from .parameters import PlantParameters
 
@@ -37,7 +40,7 @@ FIDELITIES = ("reduced", "full")
 THERMAL_MODELS = ("two_node", "five_node")
 _THERMAL = ("T_e", "T_r", "T_w", "T_p")
 _DRIVE = ("i_coil", "x_spool", "v_spool", "P_L", "omega_fan")
-_QUADRATURES = ("E_in", "E_out", "E_hyd")
+_QUADRATURES = ("E_hyd",)
 
 
 class Plant:
@@ -66,7 +69,7 @@ class Plant:
     --------
     >>> plant = Plant(fidelity="full", delay_cells=2)
     >>> plant.names[:4], plant.n_states
-    (('T_e', 'T_r', 'T_w', 'T_p'), 14)
+    (('T_e', 'T_r', 'T_w', 'T_p'), 12)
     """
 
     has_thermostat = True
@@ -203,9 +206,56 @@ class Plant:
         omega_fan, p_hyd = self.fan_state(y, self.fan_voltage(u))
         if self.thermal == "five_node":
             cond = self._network_conductances(y, m_c, omega_fan, v_vehicle)
-            return g, cond["G8"] * (y[1] - p.T_inf), cond["G9"] * (y[1] - p.T_inf), omega_fan, p_hyd
+            _, q_fan, q_ram = five_node.ambient_flows(y[0], y[1], cond, p)
+            return g, q_fan, q_ram, omega_fan, p_hyd
         air = p.eps_fan * p.c_pa * p.rho_a * p.A_rad * (y[1] - p.T_inf)
         return g, air * p.k_fan_air * max(omega_fan, 0.0), air * v_vehicle, omega_fan, p_hyd
+
+    def boundary_flows(self, y, u, m_c, v_vehicle):
+        """The heat flows of the energy account at one state [W].
+
+        Parameters
+        ----------
+        y : numpy.ndarray
+            Plant state (layout ``self.names``).
+        u : float or numpy.ndarray
+            Controller output (valve voltage [V]; three commands in the future configuration).
+        m_c : float
+            Engine-driven pump flow [kg/s].
+        v_vehicle : float
+            Ram-air speed [m/s].
+
+        Returns
+        -------
+        dict
+            ``q_fan``, ``q_ram`` and ``q_block`` leave the plant to the ambient (fan air,
+            ram air, and for the five-node network the block's convection and radiation,
+            R4 of Appendix G; 0 in the two-node model); ``q_coolant`` leaves the engine node
+            to the coolant (``c_pc m_c phi (T_e - T_r)``, eq. 2.1; ``(T_e - T_C)/R1`` in the
+            network).
+        """
+        p = self.params
+        if self.thermal == "five_node":
+            omega_fan, _ = self.fan_state(y, self.fan_voltage(u))
+            cond = self._network_conductances(y, m_c, omega_fan, v_vehicle)
+            q_block, q_fan, q_ram = five_node.ambient_flows(y[0], y[1], cond, p)
+            return {"q_fan": q_fan, "q_ram": q_ram, "q_block": q_block,
+                    "q_coolant": cond["G1"] * (y[0] - y[4])}
+        g, q_fan, q_ram, _, _ = self.heat_flows(y, u, m_c, v_vehicle)
+        return {"q_fan": q_fan, "q_ram": q_ram, "q_block": 0.0, "q_coolant": g * (y[0] - y[1])}
+
+    def drive_time_scale(self):
+        """Shortest time constant of the full-fidelity drive [s], at rest.
+
+        At standstill the smooth Coulomb term of the fan load (``fan_load_torque``) is at its
+        steepest: ``J / (dT_load/d omega)`` is about 0.4 microseconds with the thesis values,
+        far below the coil's ``L/R`` (4.4 ms). An integrator must start a piece with a step
+        no longer than this, or its first steps are unstable (see ``ecool.simulate``).
+        """
+        p = self.params
+        d_omega = 1e-6
+        slope = (fan_load_torque(d_omega, p) - fan_load_torque(-d_omega, p)) / (2 * d_omega)
+        return min(p.J / slope, p.L_coil / p.R_coil)
 
     def derivatives(self, y, u, q_in, m_c, v_vehicle):
         """Time derivative of the plant state.
@@ -245,7 +295,7 @@ class Plant:
         # eq. (2.2), with the air-side terms on the radiator's own temperature.
         dy[1] = (g * (t_arrive - t_r) - q_fan - q_ram) / (p.C_r - self._c_cells)
         self._thermostat_and_drive(y, t_e, u, dy)
-        self._quadratures(dy, q_in, q_fan + q_ram, p_hyd + self.extra_power(y))
+        dy[self._quad0] = p_hyd + self.extra_power(y)
         return dy
 
     def extra_power(self, y):
@@ -263,7 +313,7 @@ class Plant:
         rates, q_out = five_node.five_node_rates(temps, q_in, cond, self.params, self._caps5)
         dy[0], dy[4], dy[5], dy[6], dy[1] = rates
         self._thermostat_and_drive(y, y[0], u, dy)
-        self._quadratures(dy, q_in, q_out, p_hyd + self.extra_power(y))
+        dy[self._quad0] = p_hyd + self.extra_power(y)
         return dy
 
     def _thermostat_and_drive(self, y, t_sensed, u, dy):
@@ -275,12 +325,6 @@ class Plant:
         dy[3] = (gap - h if gap > h else gap + h if gap < -h else 0.0) / p.tau_play
         if self.fidelity == "full":
             self._drive_derivatives(y, self.fan_voltage(u), dy)
-
-    def _quadratures(self, dy, q_in, q_out, p_hyd):
-        q = self._quad0
-        dy[q] = q_in
-        dy[q + 1] = q_out
-        dy[q + 2] = p_hyd
 
     def _drive_derivatives(self, y, u, dy):
         """Eq. (2.10), (2.14), (2.16), (2.17) for the full fidelity."""
@@ -299,8 +343,8 @@ class Plant:
     def jacobian_sparsity(self, n_controller):
         """Sparsity pattern of the closed-loop Jacobian (plant plus ``n_controller`` states).
 
-        No derivative depends on the energy quadratures, so their columns are empty; that
-        also spares the solver's finite differences three columns.
+        No derivative depends on the energy quadrature, so its column is empty; that also
+        spares the solver's finite differences a column.
         """
         n = self.n_states + n_controller
         s = np.ones((n, n), dtype=bool)

@@ -1,25 +1,98 @@
-"""Simulation results: named arrays with units, the energy account and error helpers."""
+"""Simulation results: named arrays with units, the energy account and error helpers.
+
+The energy account is a check, not bookkeeping: the heat stored is taken from the
+temperatures (``C dT`` of every node), the heat in and out from the model's flow functions
+(``engine.heat_input``, ``Plant.boundary_flows``) evaluated along the solver's dense
+trajectory and integrated by Gauss-Legendre quadrature on each solver step. The solver never
+integrates a heat flow, so an integration error, a derivative that loses or creates heat, or
+a trajectory that does not follow the model leaves a residual. Every flow is a column of
+RUN.csv, with the stored energy, so that the account can be redone from the file.
+"""
 
 import csv
 import os
 import tempfile
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import numpy as np
 
 from .engine import coolant_flow, heat_input
 from .units import rad_s_to_rpm
 
-__all__ = ["SimulationResult", "CSV_COLUMNS", "UNITS"]
+__all__ = ["SimulationResult", "Piece", "Trajectory", "CSV_COLUMNS", "UNITS"]
 
-# Columns of RUN.csv, in order (issue 2, item 11), then the extra signals.
+# Columns of RUN.csv, in order (issue 2, item 11), then the extra signals and the heat flows
+# of the energy account (Q_air = Q_fan + Q_ram; Q_block is the five-node block loss, R4;
+# Q_coolant leaves the engine node to the coolant; E_stored is sum C_k (T_k - T_inf) over
+# every thermal node, delay cells and network nodes included).
 CSV_COLUMNS = ("t_s", "omega_e_rpm", "T_e_K", "T_r_K", "phi", "V_f_V", "omega_fan_rpm",
                "Q_in_kW", "P_sys_kW", "T_ref_K", "e_K", "Q_air_kW", "v_vehicle_mps",
-               "T_wax_K", "m_c_kg_s")
+               "T_wax_K", "m_c_kg_s", "Q_fan_kW", "Q_ram_kW", "Q_block_kW", "Q_coolant_kW",
+               "E_stored_kJ")
 UNITS = {"t_s": "s", "omega_e_rpm": "rpm", "T_e_K": "K", "T_r_K": "K", "phi": "-",
          "V_f_V": "V", "omega_fan_rpm": "rpm", "Q_in_kW": "kW", "P_sys_kW": "kW",
          "T_ref_K": "K", "e_K": "K", "Q_air_kW": "kW", "v_vehicle_mps": "m/s", "T_wax_K": "K",
-         "m_c_kg_s": "kg/s"}
+         "m_c_kg_s": "kg/s", "Q_fan_kW": "kW", "Q_ram_kW": "kW", "Q_block_kW": "kW",
+         "Q_coolant_kW": "kW", "E_stored_kJ": "kJ"}
+
+# Three-point Gauss-Legendre rule on [-1, 1] (exact for polynomials of degree 5).
+_GL_X, _GL_W = np.polynomial.legendre.leggauss(3)
+_OUT_FLOWS = ("q_fan", "q_ram", "q_block")
+
+
+class Piece(NamedTuple):
+    """One integrated piece: ``[t0, t1]``, the solver's dense solution and the control mode."""
+
+    t0: float
+    t1: float
+    solution: object
+    mode: str
+
+
+@dataclass
+class Trajectory:
+    """The dense solution of a run and the model that produced it (for the energy check)."""
+
+    pieces: list
+    plant: object
+    law: object
+    profile: object
+    load_torque: float
+
+    def flows(self, y, mode, omega_e, v_vehicle):
+        """``(q_in, flows, u)`` at one state: heat input [W], ``Plant.boundary_flows``
+        [W] and the controller output."""
+        p = self.plant.params
+        u = self.law.output(y, mode)
+        q_in = heat_input(omega_e, p, self.load_torque)
+        return q_in, self.plant.boundary_flows(y, u, coolant_flow(omega_e, p), v_vehicle), u
+
+    def heat_integrals(self, t_first, t_last):
+        """Integrals [J] of the heat input and of each outgoing flow over ``[t_first, t_last]``.
+
+        Each solver step is one interval of the quadrature, so the flows are smooth inside
+        it except where a clip (thermostat, output limit) falls within a step.
+        """
+        total = dict.fromkeys(("q_in",) + _OUT_FLOWS, 0.0)
+        for piece in self.pieces:
+            lo, hi = max(piece.t0, t_first), min(piece.t1, t_last)
+            if hi <= lo:
+                continue
+            edges = np.unique(np.clip(piece.solution.ts, lo, hi))
+            a, b = edges[:-1], edges[1:]
+            half = 0.5 * (b - a)
+            nodes = (0.5 * (a + b))[:, None] + half[:, None] * _GL_X[None, :]
+            weights = (half[:, None] * _GL_W[None, :]).ravel()
+            nodes = nodes.ravel()
+            states = piece.solution(nodes)
+            w_e, v = self.profile.at(nodes)
+            for k in range(len(nodes)):
+                q_in, flows, _ = self.flows(states[:, k], piece.mode, w_e[k], v[k])
+                total["q_in"] += weights[k] * q_in
+                for name in _OUT_FLOWS:
+                    total[name] += weights[k] * flows[name]
+        return total
 
 
 @dataclass
@@ -36,6 +109,7 @@ class SimulationResult:
     meta: dict = field(default_factory=dict)
     stats: dict = field(default_factory=dict)
     modes: list = field(default_factory=list)
+    trajectory: Trajectory = None
 
     def __getitem__(self, name):
         return self.signals[name]
@@ -45,22 +119,27 @@ class SimulationResult:
         return self.signals["t_s"]
 
     @classmethod
-    def from_states(cls, t, y, plant, law, profile, load_torque, stats, modes):
-        """Compute the output signals from sampled states (used by ``simulate``)."""
+    def from_states(cls, t, y, plant, law, profile, load_torque, stats, modes, pieces=()):
+        """Compute the output signals from sampled states (used by ``simulate``).
+
+        ``pieces`` (a list of :class:`Piece`) is the dense solution that
+        :meth:`energy_balance` integrates the heat flows along.
+        """
         p = plant.params
+        traj = Trajectory(list(pieces), plant, law, profile, load_torque)
         w, v = profile.at(t)
         n = len(t)
         sig = {k: np.empty(n) for k in CSV_COLUMNS}
         for k in range(n):
             yk = y[k]
-            u = law.output(yk)
-            q_in = heat_input(w[k], p, load_torque)
-            m_c = coolant_flow(w[k], p)
-            _, q_fan, q_ram, omega_fan, p_hyd = plant.heat_flows(yk, u, m_c, v[k])
+            q_in, flows, u = traj.flows(yk, "active", w[k], v[k])
+            omega_fan, p_hyd = plant.fan_state(yk, plant.fan_voltage(u))
             sig["V_f_V"][k] = plant.fan_voltage(u)
-            sig["m_c_kg_s"][k] = plant.coolant(yk, m_c)
+            sig["m_c_kg_s"][k] = plant.coolant(yk, coolant_flow(w[k], p))
             sig["Q_in_kW"][k] = q_in / 1e3
-            sig["Q_air_kW"][k] = (q_fan + q_ram) / 1e3
+            sig["Q_air_kW"][k] = (flows["q_fan"] + flows["q_ram"]) / 1e3
+            for name in ("q_fan", "q_ram", "q_block", "q_coolant"):
+                sig[f"Q_{name[2:]}_kW"][k] = flows[name] / 1e3
             sig["omega_fan_rpm"][k] = rad_s_to_rpm(omega_fan)
             sig["P_sys_kW"][k] = p_hyd / 1e3
             sig["phi"][k] = plant.valve_opening(yk)
@@ -75,10 +154,12 @@ class SimulationResult:
         names = list(plant.names) + list(law.state_names)
         states = {name: y[:, k] for k, name in enumerate(names)}
         capacities = plant.capacities()
+        sig["E_stored_kJ"] = sum(c * (states[name] - p.T_inf)
+                                 for name, c in capacities.items()) / 1e3
         meta = {"profile": profile.name, "fidelity": plant.fidelity, "thermal": plant.thermal,
                 "delay_cells": plant.delay_cells, "controller": repr(law.c),
                 "T_ref_K": profile.t_ref}
-        return cls(sig, states, capacities, meta, stats, modes)
+        return cls(sig, states, capacities, meta, stats, modes, traj)
 
     # --------------------------------------------------------------------------------
     def window(self, t0, t1):
@@ -105,21 +186,39 @@ class SimulationResult:
         return float((e[k1] - e[k0]) / (self.t[k1] - self.t[k0]))
 
     def energy_balance(self):
-        """Heat in, heat out and heat stored over the run [J], and the residual.
+        """Heat in, heat out and heat stored between the first and last sample [J].
+
+        ``stored`` is ``sum C_k (T_k(end) - T_k(start))`` over every thermal node, from the
+        sampled temperatures; ``heat_in`` and the outgoing heats are the integrals of
+        ``engine.heat_input`` and ``Plant.boundary_flows`` along the dense trajectory
+        (module notes). At the default tolerance the residual is about 1e-7 of the heat in;
+        it grows with the solver's error and with any inconsistency between the
+        temperatures and the flows.
 
         Returns
         -------
         dict
-            ``heat_in``, ``heat_out``, ``stored``, ``residual = in - out - stored`` and
+            ``heat_in``, ``heat_out`` (the sum of ``q_fan``, ``q_ram``, ``q_block``, also
+            returned), ``stored``, ``residual = in - out - stored`` and
             ``relative = |residual| / heat_in``.
+
+        Raises
+        ------
+        ValueError
+            For a result without its dense trajectory (not made by ``simulate``).
         """
+        if self.trajectory is None or not self.trajectory.pieces:
+            raise ValueError("energy_balance needs the dense trajectory that simulate() keeps")
         stored = sum(c * (self.states[name][-1] - self.states[name][0])
                      for name, c in self.capacities.items())
-        heat_in = self.states["E_in"][-1] - self.states["E_in"][0]
-        heat_out = self.states["E_out"][-1] - self.states["E_out"][0]
+        heats = self.trajectory.heat_integrals(float(self.t[0]), float(self.t[-1]))
+        heat_in = heats["q_in"]
+        heat_out = sum(heats[name] for name in _OUT_FLOWS)
         residual = heat_in - heat_out - stored
-        return {"heat_in": float(heat_in), "heat_out": float(heat_out), "stored": float(stored),
-                "residual": float(residual), "relative": float(abs(residual) / heat_in)}
+        out = {"heat_in": float(heat_in), "heat_out": float(heat_out), "stored": float(stored),
+               "residual": float(residual), "relative": float(abs(residual) / heat_in)}
+        out.update({name: float(heats[name]) for name in _OUT_FLOWS})
+        return out
 
     def first_time(self, name, threshold, after=0.0):
         """First sample time after ``after`` at which signal ``name`` exceeds ``threshold``."""

@@ -14,7 +14,17 @@ The integration is split where the right-hand side is not smooth:
 Inside a piece LSODA runs by default: it integrates with Adams steps where the dynamics are
 slow and smooth and switches to BDF (implicit, finite-difference Jacobian) where they are stiff,
 as the full fidelity is while the fan runs. BDF and Radau are available with the Jacobian's
-sparsity (no derivative depends on the energy quadratures).
+sparsity (no derivative depends on the energy quadrature).
+
+LSODA starts every piece with Adams steps and fixed-point iteration, and picks its first step
+from the derivatives. In the full fidelity with the fan at rest those are near zero, so it
+tried steps of a second against the drive's 0.4 us time scale at standstill
+(``Plant.drive_time_scale``): with a P-only controller the iteration failed ten times and
+LSODA gave up ("Unexpected istate", 9 of 40 random profiles); at rtol 1e-10 it stayed on
+stability-limited Adams steps of 3e-7 s (1.6 million calls for 0.5 s near t = 927 s of test
+1). Each full-fidelity piece therefore starts with that time scale as its first step, and
+LSODA finds the stiffness at once. A work budget (``max_nfev``) bounds what is left: past it
+the run stops with a :class:`SimulationError` naming the time, the step and the state.
 """
 
 import logging
@@ -24,22 +34,36 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 from .controllers import PID, POnly, TABLE_A1_PID
-from .engine import coolant_flow, heat_input
+from .engine import ENGINE_SPEED_MIN, ENGINE_SPEED_MIN_RPM, coolant_flow, heat_input
 from .future import FuturePlant
 from .plant import Plant
-from .results import SimulationResult
+from .results import Piece, SimulationResult
+from .units import rad_s_to_rpm
 
-__all__ = ["simulate"]
+__all__ = ["simulate", "SimulationError", "METHODS", "RTOL_RANGE", "MAX_NFEV"]
 
 log = logging.getLogger(__name__)
 
 _MODES = ("active", "frozen_low", "frozen_high", "slide_low", "slide_high")
 _U_TOL = 1e-9   # V: an output this close to a limit is on it
+METHODS = ("LSODA", "BDF", "Radau")
+# Tighter than 1e-12 the temperatures (~360 K) reach rounding; looser than 1e-2 the error
+# is kelvins.
+RTOL_RANGE = (1e-12, 1e-2)
+# Right-hand-side calls per run. The largest count measured over the property suite's random
+# profiles (up to 20,000 s, full fidelity, rtol 1e-10) is documented in docs/model-reference.md;
+# this leaves a wide margin and stops a stalled run within a minute.
+MAX_NFEV = 2_000_000
+
+
+class SimulationError(RuntimeError):
+    """The integration failed or ran out of its work budget; the message names where."""
 
 
 def simulate(profile, controller=TABLE_A1_PID, *, params=None, fidelity="reduced",
              delay_cells=0, thermal="two_node", configuration="thesis", t_end=None, dt_out=1.0,
-             rtol=1e-6, atol=None, method="LSODA", load_torque=0.0, progress=None):
+             rtol=1e-8, atol=None, method="LSODA", load_torque=0.0, progress=None,
+             max_nfev=MAX_NFEV):
     """Simulate the closed loop over a profile.
 
     Parameters
@@ -62,10 +86,13 @@ def simulate(profile, controller=TABLE_A1_PID, *, params=None, fidelity="reduced
     dt_out : float
         Output sample period [s].
     rtol : float
-        Relative tolerance of the solver.
+        Relative tolerance of the solver, within ``RTOL_RANGE``. The default 1e-8 keeps
+        ``T_e`` within 0.4 mK of a 1e-10 reference on every Table A.2 test, either fidelity,
+        PID or P-only, and the energy account within 2e-7 of the heat in, for 10-15 % more
+        CPU than 1e-6, which left up to 28 mK (docs/model-reference.md, "Solver tolerance").
     atol : float or array_like, optional
         Absolute tolerance; default scaled per state (1e-6 K, 1e-9 A, 1e-12 m, 1 Pa, ...).
-    method : str
+    method : {'LSODA', 'BDF', 'Radau'}
         ``solve_ivp`` method. The default LSODA (ODEPACK) switches between Adams and BDF as
         stiffness comes and goes (the full fidelity is stiff while the fan runs); ``"BDF"``
         and ``"Radau"`` use the plant's Jacobian sparsity. Measured on test 1 at rtol 1e-6:
@@ -74,10 +101,20 @@ def simulate(profile, controller=TABLE_A1_PID, *, params=None, fidelity="reduced
         Engine brake load [N m] for ``Q_in``.
     progress : callable, optional
         Called as ``progress(t, t_end)`` after each integrated piece.
+    max_nfev : int
+        Work budget: right-hand-side calls allowed over the run.
 
     Returns
     -------
     SimulationResult
+
+    Raises
+    ------
+    ValueError
+        For a bad argument, or a profile whose engine speed leaves the ``Q_in`` fit's valid
+        range (below ``ecool.engine.ENGINE_SPEED_MIN_RPM``), naming the time.
+    SimulationError
+        If the solver fails or exhausts ``max_nfev``, naming the time, step and state.
 
     Examples
     --------
@@ -100,11 +137,15 @@ def simulate(profile, controller=TABLE_A1_PID, *, params=None, fidelity="reduced
         raise ValueError(f"t_end must be after the profile start {profile.t[0]!r} s; got {t_end!r}")
     if not dt_out > 0:
         raise ValueError(f"dt_out must be > 0 s; got {dt_out!r}")
+    _check_solver_options(method, rtol, max_nfev)
+    _check_engine_speed(profile, t_end)
     law = _ControlLaw(controller, plant, profile.t_ref)
     y = np.concatenate([plant.initial_state(), law.initial_state(plant.initial_state())])
     if atol is None:
         atol = _default_atol(plant, law)
-    sparsity = plant.jacobian_sparsity(law.n_states) if method in ("BDF", "Radau") else None
+    budget = _Budget(max_nfev, plant, law)
+    solver = _Solver(method, rtol, atol, plant, law, budget)
+    pieces = []
     t_out = np.arange(float(profile.t[0]), t_end + 0.5 * dt_out, dt_out)
     t_out = t_out[t_out <= t_end + 1e-9]
     y_out = np.empty((len(t_out), len(y)))
@@ -123,14 +164,10 @@ def simulate(profile, controller=TABLE_A1_PID, *, params=None, fidelity="reduced
             if not modes_log or modes_log[-1][1] != mode:
                 modes_log.append((t, mode))
                 stats["mode_switches"] += 1
-            rhs = law.rhs(mode, inputs)
             events = law.events(mode, region, inputs)
-            sol = solve_ivp(rhs, (t, t1), y, method=method, rtol=rtol, atol=atol,
-                            events=events or None, dense_output=True,
-                            **({"jac_sparsity": sparsity} if sparsity is not None else {}))
-            if sol.status < 0:
-                raise RuntimeError(f"solver failed at t = {t:.3f} s in mode {mode}: {sol.message}")
-            stats["nfev"] += sol.nfev
+            sol = solver.piece(law.rhs(mode, inputs), (t, t1), y, events, mode)
+            if sol.sol is not None and sol.t[-1] > t:
+                pieces.append(Piece(t, float(sol.t[-1]), sol.sol, mode))
             stats["njev"] += sol.njev
             stats["pieces"] += 1
             t_new = float(sol.t[-1])
@@ -142,22 +179,145 @@ def simulate(profile, controller=TABLE_A1_PID, *, params=None, fidelity="reduced
                 filled = idx[-1] + 1
             stuck = stuck + 1 if t_new - t < 1e-9 else 0
             if stuck > 20:
-                raise RuntimeError(f"mode switching stalled at t = {t:.6f} s (mode {mode})")
+                raise SimulationError("mode switching stalled " + budget.where(t, y, mode))
             fired = next((ev.tag for ev, times in zip(events, sol.t_events or []) if len(times)),
                          None) if sol.status == 1 else None
             t, y = t_new, sol.y[:, -1].copy()
         if progress is not None:
             progress(t, t_end)
+    stats["nfev"] = budget.calls        # every call, those of pieces redone included
+    stats["bdf_redone"] = solver.redone
     stats["wall_s"] = time.perf_counter() - started
     log.info("simulated %s: %.0f s in %.3f s wall (%d rhs calls, %d pieces)", profile.name,
              t_end, stats["wall_s"], stats["nfev"], stats["pieces"])
     return SimulationResult.from_states(t_out[:filled], y_out[:filled], plant, law, profile,
-                                        load_torque, stats, modes_log)
+                                        load_torque, stats, modes_log, pieces)
+
+
+def _check_solver_options(method, rtol, max_nfev):
+    if method not in METHODS:
+        raise ValueError(f"method must be one of {METHODS}; got {method!r}")
+    lo, hi = RTOL_RANGE
+    if isinstance(rtol, bool) or not isinstance(rtol, (int, float)) or not lo <= rtol <= hi:
+        raise ValueError(f"rtol must be a number within [{lo:g}, {hi:g}]; got {rtol!r}")
+    if isinstance(max_nfev, bool) or not isinstance(max_nfev, int) or max_nfev < 1:
+        raise ValueError(f"max_nfev must be an integer >= 1; got {max_nfev!r}")
+
+
+def _check_engine_speed(profile, t_end):
+    """Refuse a profile that leaves the Q_in fit's valid range (never a negative heat input).
+
+    The inputs are linear between the profile's points, so its points bound every speed.
+    """
+    for t0, t1, w0, w1, _, _ in profile.segments(t_end):
+        for t, w in ((t0, w0), (t1, w1)):
+            if not w >= ENGINE_SPEED_MIN:
+                raise ValueError(f"profile {profile.name!r}: engine speed {rad_s_to_rpm(w):.6g} "
+                                 f"rpm at t = {t:g} s is below {ENGINE_SPEED_MIN_RPM:.0f} rpm, "
+                                 "the low end of the Q_in fit's valid range")
+
+
+class _Stalled(Exception):
+    """LSODA advanced less than ``_STALL_SPAN`` in ``_STALL_CALLS`` calls (module notes)."""
+
+
+# At the stalls measured (test 1 at rtol 1e-10, test 5 at 1e-7) LSODA's stability-limited
+# Adams steps moved 2e-7 s per call: 20,000 calls, 4e-3 s. An accuracy-limited integration,
+# even through a fan spin-up, moves by orders of magnitude more.
+_STALL_CALLS = 20_000
+_STALL_SPAN = 0.05   # s
+
+
+class _Solver:
+    """``solve_ivp`` on one piece, with the first step, sparsity, stall watch and budget."""
+
+    def __init__(self, method, rtol, atol, plant, law, budget):
+        self.method, self.rtol, self.atol, self.budget = method, rtol, atol, budget
+        self.sparsity = plant.jacobian_sparsity(law.n_states)
+        self.first_step = plant.drive_time_scale() if plant.fidelity == "full" else None
+        self.redone = 0
+
+    def piece(self, rhs, span, y, events, mode):
+        """Integrate ``rhs`` over ``span`` until a terminal event; return the solution.
+
+        LSODA that stalls on a piece (its switch to BDF is a heuristic) is replaced by BDF for
+        that piece, from the piece's start; BDF or Radau that fail raise.
+        """
+        try:
+            return self._run(self.method, rhs, span, y, events, mode)
+        except _Stalled as stall:
+            log.info("LSODA stalled at t = %.6g s (mode %s); piece redone with BDF", *stall.args,
+                     mode)
+            self.redone += 1
+            return self._run("BDF", rhs, span, y, events, mode)
+
+    def _run(self, method, rhs, span, y, events, mode):
+        options = {} if method == "LSODA" else {"jac_sparsity": self.sparsity}
+        if self.first_step is not None:
+            options["first_step"] = min(self.first_step, span[1] - span[0])
+        counted = self.budget.count(rhs, mode, span[0], watch=method == "LSODA")
+        try:
+            sol = solve_ivp(counted, span, y, method=method, rtol=self.rtol, atol=self.atol,
+                            events=events or None, dense_output=True, **options)
+        except ValueError as exc:      # scipy's event root finder on a degenerate bracket
+            raise SimulationError(f"{method} failed ({exc}) on the piece starting "
+                                  + self.budget.where(span[0], y, mode)) from None
+        if sol.status < 0:
+            if method == "LSODA":
+                raise _Stalled(float(sol.t[-1]))
+            raise SimulationError(f"{method} failed ({sol.message.rstrip('.')}) "
+                                  + self.budget.where(float(sol.t[-1]), sol.y[:, -1], mode))
+        return sol
+
+
+class _Budget:
+    """Counts right-hand-side calls over a run and stops it past ``max_nfev``.
+
+    The message says how far the last 1 % of the budget advanced time: a stalled run
+    (steps of microseconds) reads differently from one that merely needs more work.
+    """
+
+    def __init__(self, max_nfev, plant, law):
+        self.max_nfev, self.plant, self.law = max_nfev, plant, law
+        self.calls = 0
+        self.mark_at = max_nfev - max(1, max_nfev // 100)
+        self.mark = None
+
+    def count(self, rhs, mode, t_start, watch=False):
+        """``rhs`` counted against the budget; with ``watch``, raising ``_Stalled``."""
+        first = self.calls
+        check = [t_start]
+
+        def f(t, y):
+            self.calls += 1
+            if watch and (self.calls - first) % _STALL_CALLS == 0:
+                if abs(t - check[0]) < _STALL_SPAN:
+                    raise _Stalled(t)
+                check[0] = t
+            if self.calls == self.mark_at:
+                self.mark = t
+            if self.calls > self.max_nfev:
+                advanced = "" if self.mark is None else (
+                    f", the last {self.max_nfev - self.mark_at} calls advancing "
+                    f"{abs(t - self.mark):.2g} s")
+                raise SimulationError(
+                    f"work budget of {self.max_nfev} right-hand-side calls exhausted"
+                    f"{advanced}, " + self.where(t, y, mode)
+                    + "; loosen rtol, try another method or raise max_nfev")
+            return rhs(t, y)
+        return f
+
+    def where(self, t, y, mode):
+        """``at t = ... s in mode ...: T_e = ..., ...`` for an error message."""
+        names = list(self.plant.names) + list(self.law.state_names)
+        keep = ("T_e", "T_r", "omega_fan", "P_L") + tuple(self.law.state_names)
+        state = ", ".join(f"{n} = {y[k]:.6g}" for k, n in enumerate(names) if n in keep)
+        return f"at t = {t:.6g} s in mode {mode}: {state}"
 
 
 def _default_atol(plant, law):
     scale = {"i_coil": 1e-7, "x_spool": 1e-10, "v_spool": 1e-8, "P_L": 10.0, "omega_fan": 1e-3,
-             "E_in": 1.0, "E_out": 1.0, "E_hyd": 1e-1}
+             "E_hyd": 1e-1}
     plant_tol = [scale.get(name, 1e-6) for name in plant.names]
     return np.array(plant_tol + [1e-6] * law.n_states)
 

@@ -1,8 +1,9 @@
+import numpy as np
 import pytest
 
-from ecool.engine import coolant_flow, heat_input
+from ecool.engine import ENGINE_SPEED_MIN, ENGINE_SPEED_MIN_RPM, coolant_flow, heat_input
 from ecool.parameters import PlantParameters
-from ecool.units import rpm_to_rad_s
+from ecool.units import rad_s_to_rpm, rpm_to_rad_s
 
 P = PlantParameters()
 
@@ -27,9 +28,36 @@ def test_coolant_flow_proportional_to_speed():
     assert coolant_flow(200.0, P) == pytest.approx(2 * coolant_flow(100.0, P))
 
 
-@pytest.mark.parametrize("kwargs, match", [({"omega_e": 0.0}, "omega_e must be > 0"),
+@pytest.mark.parametrize("kwargs, match", [({"omega_e": 0.0}, "omega_e must be >= 52.36"),
+                                           ({"omega_e": rpm_to_rad_s(499.0)}, "500 rpm"),
                                            ({"omega_e": 100.0, "load_torque": -1.0},
                                             "load_torque must be >= 0")])
 def test_bad_engine_inputs(kwargs, match):
     with pytest.raises(ValueError, match=match):
         heat_input(p=P, **kwargs)
+
+
+def test_valid_range_starts_where_the_fit_is_still_good():
+    # Refit the six published points independently (numpy least squares) and take the
+    # standard error of the line's prediction: at the 500 rpm floor it is under 10 % of
+    # Q_in, at 300 rpm over 30 %, and the line crosses zero near 258 rpm (issue 10).
+    w = rpm_to_rad_s(np.array([n for n, _ in PUBLISHED], dtype=float))
+    q = 1e3 * np.array([kw for _, kw in PUBLISHED])
+    a = np.column_stack([np.ones_like(w), w])
+    coef, *_ = np.linalg.lstsq(a, q, rcond=None)
+    resid = q - a @ coef
+    cov = resid @ resid / (len(q) - 2) * np.linalg.inv(a.T @ a)
+
+    def rel_se(rpm):
+        x = np.array([1.0, rpm_to_rad_s(rpm)])
+        return np.sqrt(x @ cov @ x) / (x @ coef)
+
+    assert rel_se(ENGINE_SPEED_MIN_RPM) < 0.10 and rel_se(300.0) > 0.30
+    assert rad_s_to_rpm(-coef[0] / coef[1]) == pytest.approx(258.4, abs=0.5)
+    fit = coef[0] + coef[1] * ENGINE_SPEED_MIN
+    assert fit > 0 and heat_input(ENGINE_SPEED_MIN, P) == pytest.approx(fit, rel=1e-3)
+
+
+def test_parameters_that_make_the_heat_input_negative_are_refused():
+    with pytest.raises(ValueError, match="heat input must be > 0 W"):
+        heat_input(rpm_to_rad_s(600.0), P.replace(q_in_0=-5000.0))
