@@ -22,9 +22,12 @@ tried steps of a second against the drive's 0.4 us time scale at standstill
 (``Plant.drive_time_scale``): with a P-only controller the iteration failed ten times and
 LSODA gave up ("Unexpected istate", 9 of 40 random profiles); at rtol 1e-10 it stayed on
 stability-limited Adams steps of 3e-7 s (1.6 million calls for 0.5 s near t = 927 s of test
-1). Each full-fidelity piece therefore starts with that time scale as its first step, and
-LSODA finds the stiffness at once. A work budget (``max_nfev``) bounds what is left: past it
-the run stops with a :class:`SimulationError` naming the time, the step and the state.
+1). Each full-fidelity piece therefore starts with that time scale as its first step, which
+ends the crashes. LSODA's switch to BDF stays a heuristic: a piece that starts with the fan at
+rest can still stall (test 5 at rtol 1e-7, from 3003 s), so a piece that advances less than
+``_STALL_SPAN`` in ``_STALL_CALLS`` calls is redone with BDF from its start (counted in
+``stats["bdf_redone"]``). A work budget (``max_nfev``) bounds the rest: past it the run stops
+with a :class:`SimulationError` naming the time, the mode and the state.
 """
 
 import logging
@@ -50,9 +53,9 @@ METHODS = ("LSODA", "BDF", "Radau")
 # Tighter than 1e-12 the temperatures (~360 K) reach rounding; looser than 1e-2 the error
 # is kelvins.
 RTOL_RANGE = (1e-12, 1e-2)
-# Right-hand-side calls per run. The largest count measured over the property suite's random
-# profiles (up to 20,000 s, full fidelity, rtol 1e-10) is documented in docs/model-reference.md;
-# this leaves a wide margin and stops a stalled run within a minute.
+# Right-hand-side calls per run: the largest of 40 random full-fidelity profiles of up to
+# 20,000 s took 227,000 at the default rtol; at about 20 us a call this stops a runaway run
+# within a minute.
 MAX_NFEV = 2_000_000
 
 
@@ -114,7 +117,7 @@ def simulate(profile, controller=TABLE_A1_PID, *, params=None, fidelity="reduced
         For a bad argument, or a profile whose engine speed leaves the ``Q_in`` fit's valid
         range (below ``ecool.engine.ENGINE_SPEED_MIN_RPM``), naming the time.
     SimulationError
-        If the solver fails or exhausts ``max_nfev``, naming the time, step and state.
+        If the solver fails or exhausts ``max_nfev``, naming the time, mode and state.
 
     Examples
     --------

@@ -115,7 +115,7 @@ def _constant_profile(rpm, t_end=4000.0):
                    361.15, t_end, "constant")
 
 
-@settings(max_examples=6, deadline=None)
+@settings(max_examples=6, deadline=None, derandomize=True, database=None)
 @given(st.floats(2.0, 9.0), st.floats(0.3, 2.0))
 def test_more_fan_speed_lower_engine_temperature(v_low, dv):
     # Open loop: a higher constant valve voltage turns the fan faster and must leave the

@@ -122,3 +122,18 @@ def test_fails_when_the_temperatures_are_wrong():
 def test_p_only_closes_too():
     run = simulate(engine_test(6), TABLE_A1_P_ONLY, t_end=2500.0)
     assert run.energy_balance()["relative"] < 5e-6
+
+
+@pytest.mark.parametrize("thermal", ["two_node", "five_node"])
+def test_run_csv_closes_the_engine_node_alone(thermal, tmp_path):
+    # The engine node's own account from RUN.csv: C dT_e = int (Q_in - Q_coolant - Q_block),
+    # with C = C_e of Table 2.2 in the two-node model and its metal share in the network.
+    # 1e-4 of the heat in: the trapezoid on 1 s samples and the file's 6 digits.
+    run = simulate(engine_test(1), TABLE_A1_PID, t_end=T_END, thermal=thermal)
+    run.to_csv(tmp_path / "run.csv")
+    c = _read(tmp_path / "run.csv")
+    cap = P.C_e if thermal == "two_node" else run.capacities["T_e"]
+    stored = cap * (c["T_e_K"][-1] - c["T_e_K"][0]) / 1e3
+    flows = np.trapezoid(c["Q_in_kW"] - c["Q_coolant_kW"] - c["Q_block_kW"], c["t_s"])
+    assert abs(flows - stored) < 1e-4 * np.trapezoid(c["Q_in_kW"], c["t_s"])
+    assert c["Q_coolant_kW"].max() > 1.0        # the thermostat opened
