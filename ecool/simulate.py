@@ -49,6 +49,9 @@ log = logging.getLogger(__name__)
 
 _MODES = ("active", "frozen_low", "frozen_high", "slide_low", "slide_high")
 _U_TOL = 1e-9   # V: an output this close to a limit is on it
+# Past zero by this much an event fires: above the rounding of its quantity (output 1e-13 V,
+# error 1e-13 K, output rate 1e-17 V/s), far below anything the solution resolves.
+_EVENT_MARGIN = {"u_lo": 1e-12, "u_hi": 1e-12, "e": 1e-12, "g0": 1e-15, "g1": 1e-15}
 METHODS = ("LSODA", "BDF", "Radau")
 # Tighter than 1e-12 the temperatures (~360 K) reach rounding; looser than 1e-2 the error
 # is kelvins.
@@ -474,10 +477,14 @@ class _ControlLaw:
         evs = []
 
         def make(name, fun, direction):
-            fun.terminal = True
-            fun.direction = direction
-            fun.tag = (name, direction)
-            evs.append(fun)
+            margin = direction * _EVENT_MARGIN[name]
+
+            def event(t, y):
+                return fun(t, y) - margin
+            event.terminal = True
+            event.direction = direction
+            event.tag = (name, direction)
+            evs.append(event)
 
         def u_minus(limit):
             return lambda t, y: self.raw_output(y) - limit
@@ -509,5 +516,8 @@ class _ControlLaw:
             make("g1", lambda t, y: self._rates(t, y, inputs)[2], -1)
             make("g0", lambda t, y: self._rates(t, y, inputs)[1], +1)
         # Every event has a direction: one that is already at zero where the piece starts
-        # (the switch just made) is moving away from its trigger and cannot fire again.
+        # (the switch just made) is moving away from its trigger and cannot fire again. Each
+        # fires a rounding margin past zero, so that rounding noise about zero at the start
+        # cannot look like a crossing (BDF's root bracketing failed on one: test 5, full,
+        # rtol 1e-8, u_raw 3e-14 V below the floor after a sliding phase).
         return evs

@@ -36,7 +36,7 @@ MAX_NFEV = 1_000_000
 FAST = settings(max_examples=3, derandomize=True, database=None,
                 deadline=timedelta(seconds=120),
                 suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
-SWEEP = settings(FAST, max_examples=60)
+SWEEP = settings(FAST, max_examples=150)
 
 # The solver's tolerances: a temperature may sit this far below ambient (rtol 1e-8 of
 # ~300 K, three times over), a fan at rest this far below zero (its atol, 1e-3 rad/s), and

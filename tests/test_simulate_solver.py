@@ -79,3 +79,12 @@ def test_other_methods_agree_with_lsoda():
     for method in ("BDF", "Radau"):
         run = simulate(engine_test(1), TABLE_A1_PID, t_end=1500.0, method=method)
         assert np.max(np.abs(run["T_e_K"] - ref["T_e_K"])) < 1e-3, method
+
+
+def test_bdf_brackets_events_that_start_at_rounding_noise():
+    # Test 5, full, BDF: a frozen phase starts with the output 3e-14 V below its floor after
+    # a sliding phase; noise flipped the sign over BDF's first step and the root bracketing
+    # failed ("f(a) and f(b) must have different signs") before events fired past a margin.
+    bdf = simulate(engine_test(5), TABLE_A1_PID, fidelity="full", method="BDF")
+    lsoda = simulate(engine_test(5), TABLE_A1_PID, fidelity="full")
+    assert np.max(np.abs(bdf["T_e_K"] - lsoda["T_e_K"])) < 1e-3
