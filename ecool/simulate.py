@@ -52,7 +52,7 @@ _U_TOL = 1e-9   # V: an output this close to a limit is on it
 # Past zero by this much an event fires: above the rounding of its quantity (output 1e-13 V,
 # error 1e-13 K, output rate 1e-17 V/s), far below anything the solution resolves.
 _EVENT_MARGIN = {"u_lo": 1e-12, "u_hi": 1e-12, "e": 1e-12, "g0": 1e-15, "g1": 1e-15}
-METHODS = ("LSODA", "BDF", "Radau")
+METHODS = ("LSODA", "BDF", "Radau", "compiled")
 # Tighter than 1e-12 the temperatures (~360 K) reach rounding; looser than 1e-2 the error
 # is kelvins.
 RTOL_RANGE = (1e-12, 1e-2)

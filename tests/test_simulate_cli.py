@@ -9,7 +9,7 @@ from ecool.cli import main
 
 
 @pytest.mark.parametrize("args, message", [
-    (["--method", "Euler"], "method must be one of ('LSODA', 'BDF', 'Radau'); got 'Euler'"),
+    (["--method", "Euler"], "method must be one of ('LSODA', 'BDF', 'Radau', 'compiled'); got 'Euler'"),
     (["--rtol", "abc"], "--rtol must be a number; got 'abc'"),
     (["--rtol", "0"], "rtol must be a number within [1e-12, 0.01]; got 0.0"),
     (["--rtol", "nan"], "rtol must be a number within"),
