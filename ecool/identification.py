@@ -130,13 +130,15 @@ def fopdt_step(t, gain, tau, dead_time, du=1.0, y0=0.0, t_step=0.0):
 
 
 def _first_crossing(t, y, level, rising):
-    """Time at which ``y`` first reaches ``level``, interpolated linearly between samples."""
+    """Time at which ``y`` first reaches ``level``, interpolated linearly between samples.
+
+    The first sample must lie short of the level (the callers start from a sample that does),
+    so the crossing always has a sample before it.
+    """
     hit = y >= level if rising else y <= level
     if not hit.any():
         raise ValueError(f"the response never reaches {level!r}")
     k = int(np.argmax(hit))
-    if k == 0:
-        return float(t[0])
     f = (level - y[k - 1]) / (y[k] - y[k - 1])
     return float(t[k - 1] + f * (t[k] - t[k - 1]))
 
@@ -149,10 +151,13 @@ def fit_fopdt_two_point(t, y, du, t_step=0.0, tail=10):
     ``tau = 1.5 (t63 - t28)`` and ``theta = t63 - tau`` (Smith 1972; Seborg et al. 2011,
     Section 7.2).
 
+    The crossings are searched from the last sample at or before the step (``y0``) on, and
+    interpolated linearly between the two samples around each.
+
     Parameters
     ----------
     t, y : array_like
-        Times [s] and response, from the step on or before it.
+        Times [s] and response, with at least one sample at or before the step.
     du : float
         Size of the input step, non-zero.
     t_step : float
@@ -187,17 +192,17 @@ def fit_fopdt_two_point(t, y, du, t_step=0.0, tail=10):
         raise ValueError(f"du must be a finite non-zero step; got {du!r}")
     if isinstance(tail, bool) or not isinstance(tail, int) or not 1 <= tail < len(y):
         raise ValueError(f"tail must be a whole number of samples 1..{len(y) - 1}; got {tail!r}")
-    before = t <= t_step
-    if not before.any():
+    before = np.nonzero(t <= t_step)[0]
+    if not len(before):
         raise ValueError(f"no sample at or before the step time {t_step!r} s")
-    y0 = float(y[before][-1])
+    start = int(before[-1])          # the last sample before the step: y0, short of any level
+    y0 = float(y[start])
     change = float(np.mean(y[-tail:])) - y0
     if change == 0:
         raise ValueError("the response does not change after the step")
     rising = change > 0
-    after = ~before | (t == t_step)
-    t28 = _first_crossing(t[after], y[after], y0 + 0.283 * change, rising)
-    t63 = _first_crossing(t[after], y[after], y0 + 0.632 * change, rising)
+    t28 = _first_crossing(t[start:], y[start:], y0 + 0.283 * change, rising)
+    t63 = _first_crossing(t[start:], y[start:], y0 + 0.632 * change, rising)
     tau = 1.5 * (t63 - t28)
     return change / du, tau, max(t63 - t_step - tau, 0.0)
 

@@ -44,9 +44,14 @@ def _fopdt_data(gain, tau, theta, du, noise, seed):
     return y + np.random.default_rng(seed).normal(0.0, noise, len(STEP_T))
 
 
+DELAY_T = np.cumsum(np.r_[0.0, np.random.default_rng(18).uniform(0.4, 1.6, 399)])
+"""s: an uneven grid, so that the inlet's and the outlet's crossings fall in steps of
+different lengths (a shift of both by one sample does not cancel in the delay)."""
+
+
 def _delay_pair(shift, seed):
     """Inlet step at 30 s and an outlet that follows ``shift`` seconds later, with noise [K]."""
-    t = np.arange(0.0, 400.0, 1.0)
+    t = DELAY_T
     rng = np.random.default_rng(seed)
     t_in = 330.0 + 25.0 / (1 + np.exp(-(t - 30.0) / 3.0)) + rng.normal(0, 0.05, len(t))
     t_out = 320.0 + 12.0 * -np.expm1(-np.maximum(t - 30.0 - shift, 0.0) / 40.0)
@@ -58,8 +63,14 @@ T_UNEVEN = np.cumsum(np.r_[0.0, _RNG.uniform(0.5, 1.5, N - 1)])
 SPEEDS = [_rig_speed(seed, v, 0.08) for seed, v in ((1, 3.0), (2, 6.0), (3, 9.0))]
 HELD = [_held(seed, k) for seed, k in ((4, 4), (5, 8), (6, 3))]
 STEP_DATA = [_fopdt_data(-0.8, 150.0, 40.0, 2.0, 0.0, 7), _fopdt_data(0.35, 60.0, 165.0, 5.0, 0.02, 8),
-             _fopdt_data(-1.6, 300.0, 0.0, -1.5, 0.05, 9)]
+             _fopdt_data(-1.6, 300.0, 0.0, -1.5, 0.05, 9), _fopdt_data(0.1, 120.0, 30.0, 5.0, 0.01, 16),
+             _fopdt_data(-0.2, 80.0, 10.0, 2.0, 0.01, 17)]
+"""Step responses: falling and rising, changes of -1.6 to +2.4 K and of 0.5 and -0.4 K (the
+direction test must be against 0), with and without dead time and noise."""
+STEP_T2 = np.arange(-20.0, 2600.0, 2.0)      # s: a 2 s grid, where a time step is not 1
+STEP_2S = identification.fopdt_step(STEP_T2, 0.6, 90.0, 25.0, du=3.0, y0=350.0)
 DELAYS = [_delay_pair(shift, seed) for shift, seed in ((165.0, 10), (90.0, 11), (210.0, 12))]
+TIE = "a sample exactly at the level: either comparison interpolates to that sample's own time"
 Q_IDLE_W = 4.18e3            # Section 2.5: Q_in at 890 rpm, the idle of the warm-up
 
 
@@ -142,8 +153,18 @@ LAB = Lab(
             compare=Array(rtol=1e-6, atol=1e-6), params=("t", "y", "du"),
             forbid=["ecool.identification.fit_fopdt_two_point"],
             public=[Case(STEP_T, STEP_DATA[0], 2.0, label="exact response, cooling step")],
-            hidden=[Case(STEP_T, STEP_DATA[1], 5.0), Case(STEP_T, STEP_DATA[2], -1.5)],
+            hidden=[Case(STEP_T, STEP_DATA[1], 5.0), Case(STEP_T, STEP_DATA[2], -1.5),
+                    Case(STEP_T, STEP_DATA[3], 5.0), Case(STEP_T, STEP_DATA[4], 2.0),
+                    Case(STEP_T2, STEP_2S, 3.0)],
             draw=Draw(2, t=STEP_T, y=STEP_DATA, du=(0.5, 6.0)),
+            credit="all",       # a fit that is right on some responses only is a wrong fit
+            equivalent={
+                "compare: change > 0 -> change >= 0": "the change is never 0: a flat response is "
+                                                      "refused by the reference",
+                "compare: ya >= level -> ya > level": TIE,
+                "compare: ya <= level -> ya < level": TIE,
+                "const: 0 -> -1": "np.nonzero of a 1-D array is a tuple of one array: its [0] and "
+                                  "[-1] are the same array"},
             hint="y0 = the last sample at t <= 0; the final value is the mean of the last 10 "
                  "samples; find the times t28 and t63 at which y first covers 28.3 % and "
                  "63.2 % of the change (interpolate linearly between the two samples around "
@@ -153,6 +174,13 @@ LAB = Lab(
             "q5", function="pade_den", points=2, reference=ref_pade_den,
             compare=Array(rtol=1e-9, atol=1e-12), params=("theta", "order"),
             forbid=["ecool.identification.pade", "control.pade"],
+            equivalent={
+                "arith: math.factorial(2 * n - k) * math.factorial(n) -> "
+                "math.factorial(2 * n - k) / math.factorial(n)":
+                    "n! is a factor of every c_k: dividing by the leading coefficient cancels it",
+                **dict.fromkeys(["const: 2 -> 3 [2]", "const: 2 -> 1 [2]"],
+                                "(2n)! is a factor of every c_k: dividing by the leading "
+                                "coefficient cancels it, whatever factorial stands there")},
             public=[Case(2.0, 1, label="first order, theta = 2 s: s + 1")],
             hidden=[Case(165.0, 2), Case(40.0, 3)],
             draw=Draw(3, theta=(1.0, 300.0), order=(1, 5)),
@@ -164,6 +192,7 @@ LAB = Lab(
             "q6", function="transport_delay", points=2, reference=identification.transport_delay,
             compare=Scalar(rtol=1e-9, atol=1e-9), params=("t", "t_in", "t_out"),
             forbid=["ecool.identification.transport_delay"],
+            equivalent={"compare: x >= level -> x > level": TIE},
             public=[Case(np.arange(10.0), np.array([0, 0, 2, 3, 3, 3, 3, 3, 3, 3.0]),
                          np.array([0, 0, 0, 0, 0, 1, 2, 3, 3, 3.0]),
                          label="inlet reaches +1 K at 1.5 s, outlet at 5 s")],
@@ -188,6 +217,13 @@ LAB = Lab(
         Question(
             "q8", function="C_E_RIG", points=1, kind="variable", reference="master",
             compare=Scalar(rtol=0.0, atol=300.0),
+            equivalent=dict.fromkeys(
+                ["compare: w_t >= 60.0 -> w_t > 60.0", "compare: w_t <= 700.0 -> w_t < 700.0"]
+                + [f"const: 60.0 -> {v}" for v in ("66.0", "61.0", "59.0", "333.15", "-213.15")]
+                + [f"const: 700.0 -> {v}" for v in ("770.0", "701.0", "699.0", "973.15", "426.85")],
+                "T_e rises on a straight line while the thermostat is shut (the whole 0-700 s "
+                "log): any window inside it gives the same C_e within the tolerance; the question "
+                "grades the capacity, not the window's ends"),
             hint="the rig log of Part E (seed 2012, the default chain): your engine_capacity "
                  "over 60 s <= t <= 700 s of the measured T_e, with Q_in at the idle 883 rpm "
                  "(heat_input(rpm_to_rad_s(883), PlantParameters()))"),
