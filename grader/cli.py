@@ -125,8 +125,21 @@ def _audit(args):
     return 0 if report.passed else 1
 
 
+class _StderrHandler(logging.StreamHandler):
+    """A handler on whatever ``sys.stderr`` is when it writes, not the one it was made with
+    (an earlier call's captured or closed stream must not swallow later messages)."""
+
+    @property
+    def stream(self):
+        return sys.stderr
+
+    @stream.setter
+    def stream(self, value):
+        pass
+
+
 def _setup_logging(quiet):
-    handler = logging.StreamHandler(sys.stderr)
+    handler = _StderrHandler()
     handler.setFormatter(TerminalFormatter("grader: %(message)s"))
     root = logging.getLogger("grader")
     root.handlers[:] = [handler]

@@ -87,7 +87,8 @@ def test_a_reference_raising_on_a_drawn_case_stops_assign(tmp_path, capsys):
                                              r"\d at assign: narrow the Draw ranges or fix the "
                                              r"reference\)$"):
         assign(folder, out=tmp_path / "out")
-    assert main(["assign", folder, "--out", str(tmp_path / "out2")]) == 2
+    # an install source given, so that the only line is the authoring error's
+    assert main(["assign", folder, "--out", str(tmp_path / "out2"), "--install-from", "ecool-labs"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith("grader: question 'q1', hidden ")
     assert not (tmp_path / "out2" / "student").exists()

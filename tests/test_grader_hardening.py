@@ -360,11 +360,11 @@ def test_a_grader_bug_costs_one_row_not_the_batch(tmp_path, monkeypatch):
     from grader import runner
     judge_question = runner._judge_question
 
-    def fragile(question, answer, specs, hits):
+    def fragile(question, answer, *rest):
         if isinstance(answer, dict) and any(r.get("value", {}).get("t") == "unsup"
                                             for r in answer["results"]):
             raise RuntimeError("unforeseen")      # wrong_types returns a complex number
-        return judge_question(question, answer, specs, hits)
+        return judge_question(question, answer, *rest)
 
     monkeypatch.setattr(runner, "_judge_question", fragile)
     ok = _honest_notebook(tmp_path / "ok.ipynb")
