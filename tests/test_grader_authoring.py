@@ -86,7 +86,7 @@ def test_a_reference_raising_on_a_drawn_case_stops_assign(tmp_path, capsys):
                                              r"ValueError: math domain error \(on test submission "
                                              r"\d at assign: narrow the Draw ranges or fix the "
                                              r"reference\)$"):
-        assign(folder, out=tmp_path / "out")
+        assign(folder, out=tmp_path / "out", install_from="ecool-labs")
     # an install source given, so that the only line is the authoring error's
     assert main(["assign", folder, "--out", str(tmp_path / "out2"), "--install-from", "ecool-labs"]) == 2
     err = capsys.readouterr().err.strip().splitlines()

@@ -54,7 +54,7 @@ def test_a_stalled_lsoda_piece_is_redone_with_bdf():
 
 
 @pytest.mark.parametrize("kwargs, match", [
-    ({"method": "Euler"}, r"method must be one of \('LSODA', 'BDF', 'Radau'\); got 'Euler'"),
+    ({"method": "Euler"}, r"method must be one of \('LSODA', 'BDF', 'Radau', 'compiled'\); got 'Euler'"),
     ({"rtol": 0.0}, r"rtol must be a number within \[1e-12, 0.01\]; got 0.0"),
     ({"rtol": 0.5}, "rtol must be a number within"),
     ({"rtol": "1e-6"}, "rtol must be a number within"),
