@@ -84,6 +84,14 @@ WARMUPS = [_warmup(54e3, Q_IDLE_W, 0.0, 13), _warmup(60e3, 4.6e3, 0.1, 14),
            _warmup(48e3, 3.9e3, 0.2, 15)]
 
 
+FORBID = ["ecool.identification.fill_dropouts", "ecool.identification.refresh_samples",
+          "ecool.identification.fopdt_step", "ecool.identification.fit_fopdt_two_point",
+          "ecool.identification.pade", "ecool.identification.transport_delay",
+          "ecool.identification.capacity_from_warmup", "control.pade"]
+"""Every reference method of the lab, forbidden in every question: the guided cells use the
+students' own functions, and one forbidden set lets one run of the notebook grade them all."""
+
+
 def ref_fit_two_point(t, y, du):
     """Two-point FOPDT fit through ecool, step at t = 0, final value over the last 10 samples."""
     return np.array(identification.fit_fopdt_two_point(t, y, du, t_step=0.0, tail=10))
@@ -110,7 +118,7 @@ LAB = Lab(
         Question(
             "q1", function="fill_dropouts", points=1, reference=identification.fill_dropouts,
             compare=Array(rtol=1e-9, atol=1e-9), params=("t", "rpm"),
-            forbid=["ecool.identification.fill_dropouts"],
+            forbid=FORBID,
             public=[Case(np.arange(5.0), np.array([100.0, math.inf, 300.0, 400.0, math.inf]),
                          label="a dropout inside and one at the end"),
                     Case(np.array([0.0, 1.0, 4.0, 5.0]), np.array([10.0, math.inf, math.inf, 60.0]),
@@ -125,7 +133,7 @@ LAB = Lab(
         Question(
             "q2", function="refresh_times", points=1, reference=ref_refresh_times,
             compare=Array(rtol=0.0, atol=1e-12), params=("t", "x"),
-            forbid=["ecool.identification.refresh_samples"],
+            forbid=FORBID,
             public=[Case(np.arange(6.0), np.array([5.0, 5.0, 6.0, 6.0, 6.0, 6.5]),
                          label="held for two, then three samples")],
             hidden=[Case(T_GRID, HELD[0]), Case(T_UNEVEN, HELD[1])],
@@ -137,7 +145,7 @@ LAB = Lab(
             "q3", function="fopdt_step", points=2, reference=identification.fopdt_step,
             compare=Array(rtol=1e-9, atol=1e-9),
             params=("t", "gain", "tau", "dead_time", "du", "y0"),
-            forbid=["ecool.identification.fopdt_step"],
+            forbid=FORBID,
             public=[Case(np.array([0.0, 30.0, 130.0, 1000.0]), 3.0, 100.0, 30.0, 2.0, 1.0,
                          label="before, at and one tau after the dead time")],
             hidden=[Case(np.arange(-10.0, 300.0, 7.0), -0.8, 45.0, 0.0, -2.0, 365.0),
@@ -151,7 +159,7 @@ LAB = Lab(
         Question(
             "q4", function="fit_two_point", points=3, reference=ref_fit_two_point,
             compare=Array(rtol=1e-6, atol=1e-6), params=("t", "y", "du"),
-            forbid=["ecool.identification.fit_fopdt_two_point"],
+            forbid=FORBID,
             public=[Case(STEP_T, STEP_DATA[0], 2.0, label="exact response, cooling step")],
             hidden=[Case(STEP_T, STEP_DATA[1], 5.0), Case(STEP_T, STEP_DATA[2], -1.5),
                     Case(STEP_T, STEP_DATA[3], 5.0), Case(STEP_T, STEP_DATA[4], 2.0),
@@ -173,7 +181,7 @@ LAB = Lab(
         Question(
             "q5", function="pade_den", points=2, reference=ref_pade_den,
             compare=Array(rtol=1e-9, atol=1e-12), params=("theta", "order"),
-            forbid=["ecool.identification.pade", "control.pade"],
+            forbid=FORBID,
             equivalent={
                 "arith: math.factorial(2 * n - k) * math.factorial(n) -> "
                 "math.factorial(2 * n - k) / math.factorial(n)":
@@ -191,7 +199,7 @@ LAB = Lab(
         Question(
             "q6", function="transport_delay", points=2, reference=identification.transport_delay,
             compare=Scalar(rtol=1e-9, atol=1e-9), params=("t", "t_in", "t_out"),
-            forbid=["ecool.identification.transport_delay"],
+            forbid=FORBID,
             equivalent={"compare: x >= level -> x > level": TIE},
             public=[Case(np.arange(10.0), np.array([0, 0, 2, 3, 3, 3, 3, 3, 3, 3.0]),
                          np.array([0, 0, 0, 0, 0, 1, 2, 3, 3, 3.0]),
@@ -206,7 +214,7 @@ LAB = Lab(
             "q7", function="engine_capacity", points=2,
             reference=identification.capacity_from_warmup,
             compare=Scalar(rtol=1e-9, atol=1e-9), params=("t", "t_e", "q_in"),
-            forbid=["ecool.identification.capacity_from_warmup"],
+            forbid=FORBID,
             public=[Case(*WARMUPS[0], Q_IDLE_W, label="exact warm-up of a 54 kJ/K block")],
             hidden=[Case(*WARMUPS[1], 4.6e3), Case(*WARMUPS[2], 3.9e3)],
             draw=Draw(2, t=WARMUPS[0][0], t_e=[w[1] for w in WARMUPS], q_in=(3.0e3, 6.0e3)),
@@ -216,7 +224,7 @@ LAB = Lab(
             stub="return C_e [J/K]"),
         Question(
             "q8", function="C_E_RIG", points=1, kind="variable", reference="master",
-            compare=Scalar(rtol=0.0, atol=300.0),
+            compare=Scalar(rtol=0.0, atol=300.0), forbid=FORBID,
             equivalent=dict.fromkeys(
                 ["compare: w_t >= 60.0 -> w_t > 60.0", "compare: w_t <= 700.0 -> w_t < 700.0"]
                 + [f"const: 60.0 -> {v}" for v in ("66.0", "61.0", "59.0", "333.15", "-213.15")]
