@@ -4,8 +4,8 @@
 #   kubectl wait --for=condition=complete job/grade-merge --timeout=2h
 #
 # The volume "work" (a ReadWriteMany PersistentVolumeClaim named grading-work) holds the
-# lab under /work/lab, the submissions under /work/submissions, and receives the
-# shards under /work/out/shards/I and the merged outputs under /work/out. The image
+# lab under /data/lab, the submissions under /data/submissions, and receives the
+# shards under /data/out/shards/I and the merged outputs under /data/out. The image
 # is any Python >= 3.10 image with ecool-labs installed (pip install ecool-labs from
 # a clone). Pods run as root without CAP_SYS_ADMIN, so the grader picks the
 # "container" isolation tier (chroot tree, own user id, seccomp); `grader doctor`
@@ -30,15 +30,15 @@ spec:
           args:
             - >-
               I=$((JOB_COMPLETION_INDEX + 1));
-              grader -q grade /work/lab /work/submissions --out /work/out/shards/$I
-              --jobs 2 --shard $I/8 && touch /work/out/shards/$I/.done
+              grader -q grade /data/lab /data/submissions --out /data/out/shards/$I
+              --jobs 2 --shard $I/8 && touch /data/out/shards/$I/.done
           resources:
             requests: {cpu: "2", memory: 4Gi}
             limits: {cpu: "2", memory: 4Gi}
           securityContext:
             seccompProfile: {type: RuntimeDefault}
           volumeMounts:
-            - {name: work, mountPath: /work}
+            - {name: work, mountPath: /data}
       volumes:
         - name: work
           persistentVolumeClaim: {claimName: grading-work}
@@ -61,11 +61,11 @@ spec:
           args:
             - >-
               for i in 1 2 3 4 5 6 7 8; do
-              test -e /work/out/shards/$i/.done || { echo "shard $i not done"; sleep 30; exit 1; };
+              test -e /data/out/shards/$i/.done || { echo "shard $i not done"; sleep 30; exit 1; };
               done;
-              grader merge $(for i in 1 2 3 4 5 6 7 8; do echo /work/out/shards/$i; done) --out /work/out
+              grader merge $(for i in 1 2 3 4 5 6 7 8; do echo /data/out/shards/$i; done) --out /data/out
           volumeMounts:
-            - {name: work, mountPath: /work}
+            - {name: work, mountPath: /data}
       volumes:
         - name: work
           persistentVolumeClaim: {claimName: grading-work}
