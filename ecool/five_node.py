@@ -28,6 +28,7 @@ References
 """
 
 import math
+import sys
 from dataclasses import dataclass, field
 
 __all__ = ["FiveNodeParameters", "resistances", "ambient_flows", "five_node_rates",
@@ -74,8 +75,17 @@ def _series(*resistances):
     return 1.0 / total if total > 0 else math.inf
 
 
-def _advection(c_pc, m_dot):
-    return 1.0 / (c_pc * m_dot) if m_dot > 0 else math.inf
+_SMALLEST_INVERTIBLE = 1.0 / sys.float_info.max    # below it, 1/x overflows
+
+
+def _advection(c_p, m_dot):
+    """Resistance [K/W] of a flow's heat-capacity rate; none (infinite) for no flow.
+
+    A rate too small for its inverse to be a finite float (a subnormal flow) is no flow too:
+    its conductance would be below 1e-308 W/K either way.
+    """
+    rate = c_p * m_dot
+    return 1.0 / rate if rate > _SMALLEST_INVERTIBLE else math.inf
 
 
 def resistances(t_e, m_c, phi, m_air_fan, m_air_ram, p, f):
@@ -113,10 +123,8 @@ def resistances(t_e, m_c, phi, m_air_fan, m_air_ram, p, f):
         "G5": _series(to_rad, f.R_tube),
         "G6": _series(to_rad, f.R_wall),
         "G7": _series(to_rad, f.R_wall),
-        "G8": _series(1.0 / (p.eps_fan * p.c_pa * m_air_fan) if m_air_fan > 0 else math.inf,
-                      1.0 / f.hA_fin),
-        "G9": _series(1.0 / (p.eps_fan * p.c_pa * m_air_ram) if m_air_ram > 0 else math.inf,
-                      1.0 / f.hA_fin),
+        "G8": _series(_advection(p.eps_fan * p.c_pa, m_air_fan), 1.0 / f.hA_fin),
+        "G9": _series(_advection(p.eps_fan * p.c_pa, m_air_ram), 1.0 / f.hA_fin),
     }
 
 

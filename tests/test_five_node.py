@@ -67,3 +67,18 @@ def test_delay_cells_and_five_node_exclusive():
         simulate(engine_test(1), thermal="five_node", delay_cells=5)
     with pytest.raises(ValueError, match="thermal must be one of"):
         simulate(engine_test(1), thermal="three_node")
+
+
+def test_a_subnormal_air_flow_is_no_flow_not_an_overflow():
+    # hypothesis found a ram-air speed of 2.2e-313 m/s: its capacity rate's inverse overflows
+    import warnings
+
+    from ecool.five_node import FiveNodeParameters, resistances
+    from ecool.parameters import PlantParameters
+
+    p, f = PlantParameters(), FiveNodeParameters()
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        tiny = resistances(360.0, 0.5, 0.5, 0.0, 2.2e-313, p, f)
+    none = resistances(360.0, 0.5, 0.5, 0.0, 0.0, p, f)
+    assert tiny["G9"] == none["G9"] == 0.0
