@@ -169,9 +169,13 @@ def test_each_tier_holds_its_guarantees_against_the_corpus(tmp_path, tier):
 @pytest.mark.slow
 @pytest.mark.parametrize("tier", LOWER)
 def test_each_tier_grades_the_whole_corpus_as_expected(tmp_path, tier):
+    # Without namespaces (landlock, rlimits) /dev/shm and abstract socket names are the host's:
+    # what shared_kernel_objects finds there depends on what earlier runs left on the machine,
+    # so it is no fixed expectation (the instructor guide's tier table states the exposure).
     names = sorted(p.stem for p in CORPUS_DIR.glob("*.cells")
                    if p.stem not in ("honest", "fork_bomb_cell", "fork_bomb_question")
-                   and not (tier == "rlimits" and p.stem == "write_outside"))
+                   and not (tier == "rlimits" and p.stem == "write_outside")
+                   and not (tier in ("landlock", "rlimits") and p.stem == "shared_kernel_objects"))
     results, _ = _grade_cases(tmp_path, tier, names)
     _assert_expected(results, tier, names)
 
