@@ -48,7 +48,8 @@ LEVELS = ("Excellent", "Adequate", "Minimal", "Unsatisfactory")
 """FCAR performance levels, best first."""
 
 THRESHOLDS = (90.0, 75.0, 60.0)
-"""Lowest score [% of the maximum] of Excellent, Adequate and Minimal (below: Unsatisfactory)."""
+"""The lowest score, in % of the maximum, of Excellent, Adequate and Minimal; below them
+Unsatisfactory."""
 
 
 @dataclass(frozen=True)

@@ -45,7 +45,7 @@ def apa_sentence(row):
     Parameters
     ----------
     row : dict
-        A row of :attr:`assessment.analysis.Analysis.rows` (with statistics).
+        A row of ``assessment.analysis.Analysis.rows`` (with statistics).
 
     Returns
     -------

@@ -17,7 +17,7 @@ log = logging.getLogger(__name__)
 
 POOLED = "pooled"
 """Term label of the analysis that stacks all terms (told apart from a term of that name by
-:attr:`GoalScores.pooled`, never by the label)."""
+``GoalScores.pooled``, never by the label)."""
 
 
 @dataclass

@@ -176,7 +176,7 @@ def write_report(analysis, out, *, inputs=(), source=None, outcomes=None):
     analysis : Analysis
         From :func:`assessment.analysis.analyze`.
     out : str or os.PathLike
-        Folder (created if missing); the files of :data:`OUTPUT_FILES` in it are replaced.
+        Folder (created if missing); the files of ``OUTPUT_FILES`` in it are replaced.
     inputs : sequence of path, optional
         Input files that must not be overwritten.
     source : str, optional

@@ -53,7 +53,8 @@ DEGENERATE_RTOL = (64 * np.finfo(float).eps) ** 2
 _FLAT_RTOL = 1e-12
 
 EXACT_WILCOXON_MAX = 1000
-"""Largest number of non-zero differences for the exact Wilcoxon p (above: normal)."""
+"""The largest number of non-zero differences for the exact Wilcoxon p; above it the normal
+approximation."""
 
 
 def _matrix(Y, name="Y", min_n=2):

@@ -31,7 +31,7 @@ __all__ = ["ItemMap", "Survey", "load_items", "load_survey", "survey_from_arrays
            "KEY_COLUMNS", "DUPLICATES"]
 
 KEY_COLUMNS = ("student_id", "term", "phase")
-"""The key of a row: student × term × phase."""
+"""The key of a row, student × term × phase."""
 
 
 @dataclass
@@ -284,8 +284,8 @@ def load_survey(path, items, *, scale=(1, 5), phases=None, term=None, phase=None
         The phase of every row of the file (one per file), for exports without a phase
         column.
     labels : str or os.PathLike or dict, optional
-        Text answer → score (a ``label, value`` CSV, see :func:`assessment.answers.
-        load_labels`); default the built-in 5-point scales.
+        Text answer → score (a ``label, value`` CSV, see ``assessment.answers.
+        load_labels``); default the built-in 5-point scales.
     duplicates : {"error", "first", "last"}, optional
         A repeated student x term x phase is an error (default), or the first or the last row
         is kept, the others listed as dropped.
@@ -414,7 +414,7 @@ def survey_from_arrays(student, term, phase, items, scores, item_map, *, phases=
     -------
     Survey
         Keys and scores, not copied. A goal none of whose items is present is named in
-        :attr:`Survey.notes`.
+        ``Survey.notes``.
 
     Raises
     ------

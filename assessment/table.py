@@ -81,7 +81,7 @@ class Table:
         Returns
         -------
         int or None
-            Index into :attr:`header`.
+            Index into ``header``.
         """
         return self.header.index(name) if name in self.header else None
 

@@ -92,7 +92,7 @@ def sweep(profile, controllers, *, window=None, params=None, t_end=None, dt_out=
     Returns
     -------
     dict of numpy.ndarray
-        One entry per :data:`METRIC_COLUMNS`: ``kind`` (``"pid"`` or ``"p"``), the gains
+        One entry per ``METRIC_COLUMNS``: ``kind`` (``"pid"`` or ``"p"``), the gains
         and ``bias`` [V], ``mean_abs_e_K`` and ``peak_abs_e_K`` (over the samples in the
         window), ``fan_energy_J`` (integral of :math:`P_L Q_L` between the window's first
         samples at or after ``t0`` and ``t1``) and ``P_sys_W``, that energy over that time,

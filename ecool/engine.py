@@ -6,7 +6,7 @@ pairs (Section 2.5 and Table 2.3), which a straight line fits within 1.1 %. The 
 engine driven; its flow ``m_c = f(omega_e)`` is not given and is taken proportional to speed.
 
 The line has a negative intercept: it crosses zero at 258 rpm. Its valid range starts at
-:data:`ENGINE_SPEED_MIN_RPM` (500 rpm), where it gives 1.59 kW with a standard error of 90 W
+``ENGINE_SPEED_MIN_RPM`` (500 rpm), where it gives 1.59 kW with a standard error of 90 W
 (6 %) from the six points; at 400 rpm that error is 10 %, at 300 rpm 37 %, and below 258 rpm
 the "heat input" would cool the engine. 500 rpm is also below any running speed of the
 thesis's engine (its idle in Table A.2 is 870-896 rpm). Below it :func:`heat_input` refuses.

@@ -62,7 +62,7 @@ SETUP = ('# Self-check: run your functions on the public cases (grading also use
 def lab_identity(loaded):
     """Return ``{"lab": name, "version": version}`` of ``loaded`` (a LoadedLab) for the metadata.
 
-    The handout keeps it under :data:`IDENTITY_KEY`; ``grader grade`` refuses a notebook
+    The handout keeps it under ``IDENTITY_KEY``; ``grader grade`` refuses a notebook
     whose lab name is another's (status ``wrong_lab``).
     """
     return {"lab": loaded.lab.name, "version": loaded.version}

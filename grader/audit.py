@@ -305,7 +305,7 @@ def audit(lab, *, out=None, labs_dir=None, draws=DEFAULT_DRAWS, jobs=1, question
     questions : list of str, optional
         Audit only these questions (all by default).
     operators : sequence of str
-        Mutation operators (:data:`grader.mutate.OPERATORS`).
+        Mutation operators (``grader.mutate.OPERATORS``).
     timeout : float, optional
         Wall-clock limit per mutant [s]; by default the larger of 5 s and ten times the
         solution's own time on the same cases. A mutant stopped there scores 0 (reported

@@ -2,7 +2,7 @@
 
 Called through :mod:`grader.isolation` in the student process, after the resource limits
 and ``PR_SET_NO_NEW_PRIVS`` and before any student code. Everything goes through raw
-``syscall``/``prctl`` calls via :mod:`ctypes`, so no compiled helper is needed.
+``syscall``/``prctl`` calls via ``ctypes``, so no compiled helper is needed.
 
 - :func:`seccomp_deny` installs a BPF filter that makes the listed system calls fail with
   ``EPERM``: sockets of any family but ``AF_UNIX`` (no network), System V IPC, the keyring,

@@ -146,7 +146,7 @@ def gradescope_results(result, lab, *, execution_time=None):
     """Return one submission's results in Gradescope's ``results.json`` format.
 
     One test per question and case group (public; hidden and drawn), each with the
-    visibility its question declares (:attr:`grader.exercise.Question.visibility`,
+    visibility its question declares (``grader.exercise.Question.visibility``,
     ``hidden_visibility``); the two scores of a question add up to its score, and the
     total is the submission's score, as in the gradebook.
 

@@ -114,7 +114,7 @@ def grade(lab, submissions, *, out, jobs=1, timeout=20.0, memory_mb=512, budget=
     lms : grader.lms.LmsOptions, optional
         Canvas assignment id and LMS points for the Canvas and Moodle import files.
     tier : str, optional
-        Isolation tier (:data:`grader.isolation.TIERS` or ``"auto"``); by default
+        Isolation tier (``grader.isolation.TIERS`` or ``"auto"``); by default
         ``$GRADER_ISOLATION``, else the strongest this machine gives. Ignored when
         ``isolate`` or ``drop`` is off.
     shard : tuple of int, optional

@@ -80,7 +80,7 @@ GUARANTEES = {
                 "or the keyring, or ptrace (seccomp, where the machine has it); forge a score (it "
                 "is computed in the parent); see hidden inputs before its public answers"),
 }
-"""Per tier: what a hostile submission can and cannot do (the instructor guide says the same)."""
+"""What a hostile submission can and cannot do in each tier (the instructor guide says the same)."""
 
 _SERVER = {}
 
@@ -178,7 +178,7 @@ def choose(requested=None):
     Parameters
     ----------
     requested : str, optional
-        One of :data:`TIERS`, or ``"auto"``.
+        One of ``TIERS``, or ``"auto"``.
 
     Raises
     ------

@@ -2,15 +2,15 @@
 
 Each operator turns one node of the solution's syntax tree into a plausible mistake:
 
-==========  ==========================================================================
-``arith``   swap ``+`` and ``-``, ``*`` and ``/`` (also in ``+=`` and the like)
-``compare`` flip a comparison (``<`` to ``>=``) or its strictness (``<`` to ``<=``)
-``negate``  negate a term of a sum, or drop a unary minus
-``const``   a number times 1.1, plus or minus 1, plus or minus 273.15 (kelvin/celsius)
-``index``   shift an index or a slice bound by one
-``drop``    drop a term of a sum
-``args``    swap two neighbouring positional arguments of a call
-==========  ==========================================================================
+===========  ==========================================================================
+``arith``    swap ``+`` and ``-``, ``*`` and ``/`` (also in ``+=`` and the like)
+``compare``  flip a comparison (``<`` to ``>=``) or its strictness (``<`` to ``<=``)
+``negate``   negate a term of a sum, or drop a unary minus
+``const``    a number times 1.1, plus or minus 1, plus or minus 273.15 (kelvin/celsius)
+``index``    shift an index or a slice bound by one
+``drop``     drop a term of a sum
+``args``     swap two neighbouring positional arguments of a call
+===========  ==========================================================================
 
 Some sites are left to one operator so a mistake is not counted several times: an integer
 offset (``top + 1``, an index or a slice bound) is moved by ``const`` only, and the arguments
@@ -67,7 +67,7 @@ class Mutant:
         ``operator: before -> after`` (with `` [2]`` for a second identical site); the
         name under which a lab lists it as equivalent.
     operator : str
-        One of :data:`OPERATORS`.
+        One of ``OPERATORS``.
     line : int
         1-based line of the cell where the mutation sits.
     source : str
@@ -270,7 +270,7 @@ def mutants(source, *, operators=OPERATORS):
     source : str
         The cell, with its solution markers (magics already stripped).
     operators : sequence of str
-        Which of :data:`OPERATORS` to apply.
+        Which of ``OPERATORS`` to apply.
 
     Returns
     -------
