@@ -26,14 +26,14 @@ from .controllers import PID, POnly, TABLE_A1_P_ONLY, TABLE_A1_PID
 from .parameters import ParameterError, PlantParameters
 from .plant import Plant
 from .profiles import Profile, ProfileError, engine_test, read_profile_csv
-from .simulate import simulate
+from .simulate import SimulationError, simulate
 from .equations import tag_implementations as _tag_implementations
 
 _tag_implementations()   # mark each implementation of a thesis equation (ecool.equations)
 
 __all__ = ["PID", "POnly", "TABLE_A1_PID", "TABLE_A1_P_ONLY", "ParameterError",
            "PlantParameters", "Plant", "Profile", "ProfileError", "engine_test",
-           "read_profile_csv", "simulate", "sweep"]
+           "read_profile_csv", "SimulationError", "simulate", "sweep"]
 
 
 def __getattr__(name):

@@ -27,6 +27,7 @@ Examples
 import ast
 import functools
 import sys
+import threading
 import time
 
 from .tripwire import package_functions, resolve_imported, same_equation
@@ -38,6 +39,11 @@ MAX_SCAN_CHARS = 2_000_000
 MAX_SCAN_SECONDS = 10.0
 """Longest static scan of one notebook [s]."""
 _CHECK_EVERY = 4096     # AST nodes between two looks at the clock
+# A batch scans its submissions on --jobs threads. CPython 3.11 keeps the count of the AST
+# converter's recursion in the interpreter, not the thread: two parses at once can fail with a
+# spurious "SystemError: AST constructor recursion depth mismatch" (python/cpython#106905),
+# which cost a submission its grade under load. Parses take turns.
+_PARSE_LOCK = threading.Lock()
 
 
 class Findings(dict):
@@ -160,7 +166,8 @@ def scan_source(source, forbidden, *, deadline=None):
     if not forbidden:
         return []
     try:
-        tree = ast.parse(source)
+        with _PARSE_LOCK:
+            tree = ast.parse(source)
     except (SyntaxError, ValueError, RecursionError, MemoryError):
         return []
     table = name_table(tuple(sorted(forbidden)))

@@ -122,8 +122,11 @@ def test_wilcoxon_with_ties_and_zeros_is_exact_up_to_1000_nonzero(Y):
     d = np.round(post - pre, 9)
     nonzero = d[d != 0]
     assert ours["n_zero"] == int((d == 0).sum())
-    assert ours["W"] == pytest.approx(st.wilcoxon(nonzero).statistic, **TOL)
-    assert ours["W"] == pytest.approx(pg.wilcoxon(post, pre)["W_val"].iloc[0], **TOL)
+    # W does not depend on how p is found: the asymptotic calls skip scipy's permutations
+    # (seconds at 13 differences with ties), which the exact p below is checked against.
+    assert ours["W"] == pytest.approx(st.wilcoxon(nonzero, method="asymptotic").statistic, **TOL)
+    assert ours["W"] == pytest.approx(
+        pg.wilcoxon(post, pre, method="asymptotic")["W_val"].iloc[0], **TOL)
     if nonzero.size <= stats.EXACT_WILCOXON_MAX:
         assert ours["method"] == "exact"
         assert ours["p"] == pytest.approx(exact_signed_rank_p(nonzero), rel=1e-9)

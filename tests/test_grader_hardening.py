@@ -375,3 +375,39 @@ def test_a_grader_bug_costs_one_row_not_the_batch(tmp_path, monkeypatch):
     by = {r["student"]: r for r in report.results}
     assert by["ok"]["score"] == 10.0
     assert (by["bad"]["status"], by["bad"]["message"]) == ("error", "internal grader error: RuntimeError")
+
+
+def test_static_scans_on_several_threads_never_parse_at_once(monkeypatch):
+    # CPython 3.11's AST converter counts its recursion per interpreter, so two parses at once
+    # can raise a spurious SystemError (python/cpython#106905); a batch scans on --jobs threads.
+    import ast
+    import threading
+    import time
+
+    from grader import forbidden
+
+    inside, most = [0], [0]
+    count = threading.Lock()
+    real_parse = ast.parse
+
+    def slow_parse(source, *args, **kwargs):
+        with count:
+            inside[0] += 1
+            most[0] = max(most[0], inside[0])
+        time.sleep(0.02)        # long enough that unserialised threads overlap
+        try:
+            return real_parse(source, *args, **kwargs)
+        finally:
+            with count:
+                inside[0] -= 1
+
+    monkeypatch.setattr(forbidden.ast, "parse", slow_parse)
+    found = []
+    threads = [threading.Thread(target=lambda: found.append(
+        forbidden.scan_source("import math\nmath.sqrt(2)", ["math.sqrt"]))) for _ in range(4)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    assert found == [["math.sqrt"]] * 4
+    assert most[0] == 1

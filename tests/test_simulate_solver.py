@@ -42,6 +42,12 @@ def test_work_budget_stops_the_run_naming_time_and_state():
         simulate(engine_test(1), TABLE_A1_PID, fidelity="full", max_nfev=500)
 
 
+def test_the_work_budget_error_is_caught_from_the_package():
+    import ecool
+    with pytest.raises(ecool.SimulationError):
+        ecool.simulate(engine_test(1), max_nfev=50)
+
+
 @pytest.mark.slow
 def test_a_stalled_lsoda_piece_is_redone_with_bdf():
     # Test 5 (full) at rtol 1e-7: the piece from the breakpoint at 3003 s starts with the fan
