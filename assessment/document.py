@@ -2,11 +2,10 @@
 
 One job: the same content twice. A block is a tuple: ``("h1" | "h2", text)``, ``("p", text)``,
 ``("list", [text, …])``, ``("table", header, rows)`` or ``("img", file, alt)``. The HTML embeds
-each figure as a base64 PNG, so that ``report.html`` can be mailed or attached to a self-study on
-its own.
+each figure (an SVG file, :mod:`assessment.plots`) as inline SVG, so that ``report.html`` can be
+mailed or attached to a self-study on its own.
 """
 
-import base64
 import html
 from pathlib import Path
 
@@ -17,7 +16,7 @@ __all__ = ["to_markdown_text", "to_html"]
 _STYLE = ("body{font-family:sans-serif;max-width:60em;margin:2em auto;line-height:1.4}"
           "table{border-collapse:collapse;margin:.5em 0;font-size:90%}"
           "td,th{border:1px solid #bbb;padding:2px 6px;text-align:left}"
-          "th{background:#eee}img{max-width:100%}")
+          "th{background:#eee}figure{margin:1em 0}figure svg{max-width:100%;height:auto}")
 
 
 def to_markdown_text(blocks):
@@ -99,8 +98,9 @@ def to_html(blocks, folder, title):
                            for row in block[2])
             body.append(f"<table><tr>{head}</tr>{rows}</table>")
         elif kind == "img":
-            data = base64.b64encode((Path(folder) / block[1]).read_bytes()).decode("ascii")
-            body.append(f'<img alt="{esc(block[2])}" src="data:image/png;base64,{data}">')
+            svg = (Path(folder) / block[1]).read_text(encoding="utf-8")
+            # the figure's own markup, labelled for screen readers as an <img alt> would be
+            body.append(f'<figure role="img" aria-label="{esc(block[2])}">{svg}</figure>')
         else:
             raise ValueError(f"block kind must be h1, h2, p, list, table or img; got {kind!r}")
     return (f'<!DOCTYPE html>\n<html lang="en"><head><meta charset="utf-8"><title>{esc(title)}'

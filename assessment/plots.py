@@ -1,15 +1,15 @@
-"""Figures of the coordinator's report (matplotlib's Agg canvas: no window ever opens).
+"""Figures of the coordinator's report, written as SVG (:mod:`assessment.svg`).
 
 * :func:`plot_means`: mean score per phase with its 95 % confidence interval, one panel per goal,
-  terms side by side.
+  terms side by side, on the instrument's own scale (1–5, not from 0).
 * :func:`plot_differences`: each student's change (last − first phase), with the mean change
   and its 95 % confidence interval, one panel per goal.
 """
 
 import numpy as np
-from matplotlib.backends.backend_agg import FigureCanvasAgg
-from matplotlib.figure import Figure
 from scipy import special as _sp
+
+from .svg import COLORS, Figure
 
 __all__ = ["plot_means", "plot_differences"]
 
@@ -25,32 +25,17 @@ def _ci_half(values, confidence=0.95):
     return float(_sp.stdtrit(n - 1, 0.5 + confidence / 2) * np.std(values, ddof=1) / np.sqrt(n))
 
 
-def _panels(analysis):
-    """A figure with one panel per goal, and ``(axes, goal, groups)`` for each panel."""
-    goals = analysis.goals
-    cols = min(len(goals), 2)
-    rows = int(np.ceil(len(goals) / cols))
-    # a bare Figure on the Agg canvas: no pyplot state, nothing to close
-    fig = Figure(figsize=(5.2 * cols, 3.4 * rows))
-    FigureCanvasAgg(fig)
-    axes = fig.subplots(rows, cols, squeeze=False)
-    for ax in axes.flat[len(goals):]:
-        ax.set_visible(False)
-    panels = [(ax, goal, [g for g in analysis.scores if g.goal == goal and g.values.shape[0]])
-              for ax, goal in zip(axes.flat, goals)]
+def _panels(analysis, title):
+    """A figure with one panel per goal, and ``(goal, groups)`` for each panel."""
+    fig = Figure(len(analysis.goals), title)
+    panels = [(goal, [g for g in analysis.scores if g.goal == goal and g.values.shape[0]])
+              for goal in analysis.goals]
     return fig, panels
 
 
-def _finish(fig, panels, title, path):
-    """Label the term axis of each panel, title the figure, save it and close it."""
-    for ax, goal, groups in panels:
-        ax.set_xticks(range(len(groups)), [g.term for g in groups], rotation=20, fontsize=8)
-        ax.set_title(goal, fontsize=10)
-    fig.suptitle(title, fontsize=11)
-    # fixed margins (room for the rotated term labels), not tight_layout, which measures every
-    # text of the figure once more: a third of the time of a figure
-    fig.subplots_adjust(left=0.09, right=0.98, bottom=0.12, top=0.9, wspace=0.25, hspace=0.45)
-    fig.savefig(path, dpi=110)
+def _terms(groups):
+    """x limits and tick labels of a panel with one slot per term."""
+    return (-0.6, max(len(groups), 1) - 0.4), [g.term for g in groups]
 
 
 def plot_means(analysis, path):
@@ -61,28 +46,34 @@ def plot_means(analysis, path):
     analysis : Analysis
         From :func:`assessment.analysis.analyze`.
     path : str or os.PathLike
-        PNG file to write.
+        SVG file to write.
 
     Returns
     -------
     None
     """
-    fig, panels = _panels(analysis)
-    width = 0.8 / max(len(analysis.phases), 1)
-    for ax, goal, groups in panels:
+    fig, panels = _panels(analysis, "Mean goal score per phase (error bars: 95 % CI)")
+    k = len(analysis.phases)
+    width = 0.8 / max(k, 1)
+    low, high = analysis.scale_min, analysis.scale_max
+    pad = 0.05 * (high - low)
+    colors = [COLORS[j % len(COLORS)] for j in range(k)]
+    for i, (goal, groups) in enumerate(panels):
+        xlim, labels = _terms(groups)
+        # the instrument's own scale: a bar or an axis from 0 would be off it
+        ax = fig.panel(i, xlim, (low - pad, high + pad))
+        ax.axes(xticks=range(len(groups)), xlabels=labels,
+                yticks=np.arange(np.ceil(low), np.floor(high) + 1).tolist(),
+                ylabel=f"mean score ({low:g}–{high:g})", title=goal)
         x = np.arange(len(groups))
-        for j, phase in enumerate(analysis.phases):
+        for j in range(k):
             means = [g.values[:, j].mean() for g in groups]
             half = [_ci_half(g.values[:, j]) for g in groups]
-            # points, not bars: a bar from 0 would be off the instrument's own scale
-            ax.errorbar(x + (j - (len(analysis.phases) - 1) / 2) * width, means, yerr=half,
-                        fmt="o", capsize=3, label=phase)
-        pad = 0.05 * (analysis.scale_max - analysis.scale_min)
-        ax.set_ylim(analysis.scale_min - pad, analysis.scale_max + pad)
-        ax.set_yticks(np.arange(np.ceil(analysis.scale_min), np.floor(analysis.scale_max) + 1))
-        ax.set_ylabel(f"mean score ({analysis.scale_min:g}–{analysis.scale_max:g})")
-    panels[0][0].legend(fontsize=8, loc="lower right")
-    _finish(fig, panels, "Mean goal score per phase (error bars: 95 % CI)", path)
+            ax.errorbars(x + (j - (k - 1) / 2) * width, means, half, color=colors[j])
+        if i == 0:
+            ax.legend(analysis.phases, colors)
+    with open(path, "w", encoding="utf-8") as handle:
+        handle.write(fig.to_svg())
 
 
 def plot_differences(analysis, path):
@@ -93,29 +84,32 @@ def plot_differences(analysis, path):
     analysis : Analysis
         From :func:`assessment.analysis.analyze`.
     path : str or os.PathLike
-        PNG file to write.
+        SVG file to write.
 
     Returns
     -------
     None
     """
-    fig, panels = _panels(analysis)
+    fig, panels = _panels(analysis, "Paired differences (red: mean and 95 % CI)")
     rng = np.random.default_rng(0)
     first, last = analysis.phases[0], analysis.phases[-1]
-    for ax, goal, groups in panels:
-        xs, ys, means, halves = [], [], [], []
-        for i, g in enumerate(groups):
+    span = analysis.scale_max - analysis.scale_min
+    for i, (goal, groups) in enumerate(panels):
+        xlim, labels = _terms(groups)
+        ax = fig.panel(i, xlim, (-span * 1.05, span * 1.05))   # every possible change
+        ax.axes(xticks=range(len(groups)), xlabels=labels,
+                yticks=np.arange(-np.floor(span), np.floor(span) + 1).tolist(),
+                ylabel=f"{last} − {first}", title=goal)
+        ax.hline(0)
+        means, halves = [], []
+        for t, g in enumerate(groups):
             d = g.values[:, -1] - g.values[:, 0]
-            # a sample shows the spread as well as every point would, at a fraction of the time
+            # a sample shows the spread as well as every point would, in a small file
             shown = d if d.size <= SHOWN else d[rng.choice(d.size, SHOWN, replace=False)]
-            xs.append(i + rng.uniform(-0.25, 0.25, shown.size))
-            ys.append(shown)
+            ax.points(t + rng.uniform(-0.25, 0.25, shown.size), shown, color="#7f7f7f",
+                      radius=1.6, opacity=0.4)
             means.append(d.mean())
             halves.append(_ci_half(d))
-        if groups:              # one artist per panel, not one per term: drawing is per artist
-            ax.scatter(np.concatenate(xs), np.concatenate(ys), s=6, alpha=0.4, color="tab:gray")
-            ax.errorbar(range(len(groups)), means, yerr=halves, fmt="o", color="tab:red",
-                        capsize=4)
-        ax.axhline(0, color="black", lw=0.8)
-        ax.set_ylabel(f"{last} − {first}")
-    _finish(fig, panels, "Paired differences (red: mean and 95 % CI)", path)
+        ax.errorbars(np.arange(len(groups)), means, halves, color="#d62728")
+    with open(path, "w", encoding="utf-8") as handle:
+        handle.write(fig.to_svg())

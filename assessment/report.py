@@ -6,8 +6,8 @@ Files written in ``out``:
 ``means.md``, ``.csv``    Table 3.1 layout: mean (SD) per term, phase and goal
 ``f_tests.md``, ``.csv``  Table 3.2 layout: F (p) per term and goal, with n
 ``statistics.csv``        every statistic, one row per term × goal, full precision
-``means.png``             means with 95 % CIs per goal and term
-``differences.png``       paired differences per goal and term
+``means.svg``             means with 95 % CIs per goal and term
+``differences.svg``       paired differences per goal and term
 ``excluded.csv``          every student left out (``student_id, term, reason``)
 ``report.md``             what was analysed, results in APA-style sentences, both tables,
                           gains and effect sizes with CIs, per-item table, notes, excluded
@@ -35,7 +35,7 @@ __all__ = ["write_report", "OUTPUT_FILES", "report_blocks"]
 log = logging.getLogger(__name__)
 
 OUTPUT_FILES = ("means.md", "means.csv", "f_tests.md", "f_tests.csv", "statistics.csv",
-                "excluded.csv", "means.png", "differences.png", "report.md", "report.html",
+                "excluded.csv", "means.svg", "differences.svg", "report.md", "report.html",
                 "report.json")
 
 EXCLUDED_SHOWN = 200
@@ -139,8 +139,8 @@ def report_blocks(analysis, source="the survey", *, outcomes=None):
                ("h2", "Other tests"), ("table", *_effects_table(analysis))]
     if k > 2:
         blocks += [("h2", "Pairwise comparisons (Holm)"), ("table", *_pairwise_table(analysis))]
-    blocks += [("img", "means.png", "mean goal score per phase"),
-               ("img", "differences.png", "paired differences")]
+    blocks += [("img", "means.svg", "mean goal score per phase"),
+               ("img", "differences.svg", "paired differences")]
     if analysis.item_table:
         blocks += [("h2", "Items"),
                    ("p", "Every answer of each phase (not only the paired students)."),
@@ -208,8 +208,8 @@ def write_report(analysis, out, *, inputs=(), source=None, outcomes=None):
     write_csv(out / "statistics.csv", *statistics_table(analysis))
     write_csv(out / "excluded.csv", ["student_id", "term", "reason"],
               [list(e) for e in analysis.excluded])
-    plot_means(analysis, out / "means.png")
-    plot_differences(analysis, out / "differences.png")
+    plot_means(analysis, out / "means.svg")
+    plot_differences(analysis, out / "differences.svg")
     source = source or (os.fspath(inputs[0]) if inputs else "the survey")
     blocks = report_blocks(analysis, source, outcomes=outcomes[0] if outcomes else None)
     (out / "report.md").write_text(to_markdown_text(blocks), encoding="utf-8")
@@ -221,8 +221,8 @@ def write_report(analysis, out, *, inputs=(), source=None, outcomes=None):
     with open(out / "report.json", "w", encoding="utf-8") as handle:
         json.dump(data, handle, indent=1, allow_nan=False)
         handle.write("\n")
-    written += [out / name for name in ("statistics.csv", "excluded.csv", "means.png",
-                                        "differences.png",
+    written += [out / name for name in ("statistics.csv", "excluded.csv", "means.svg",
+                                        "differences.svg",
                                         "report.md", "report.html", "report.json")]
     log.info("wrote %d files to %s", len(written), out)
     return written

@@ -4,6 +4,7 @@ import json
 import subprocess
 import sys
 from importlib.resources import files
+from xml.etree import ElementTree
 
 import numpy as np
 import pytest
@@ -27,7 +28,20 @@ def report_dir(tmp_path_factory):
 
 def test_report_writes_every_file(report_dir):
     assert sorted(p.name for p in report_dir.iterdir()) == sorted(OUTPUT_FILES)
-    assert (report_dir / "means.png").read_bytes()[:4] == b"\x89PNG"
+    for name in ("means.svg", "differences.svg"):
+        root = ElementTree.parse(report_dir / name).getroot()      # well-formed XML
+        assert root.tag == "{http://www.w3.org/2000/svg}svg"
+
+
+def test_means_figure_is_on_the_instrument_scale(report_dir):
+    root = ElementTree.parse(report_dir / "means.svg").getroot()
+    labels = [t.text for t in root.iter("{http://www.w3.org/2000/svg}text")]
+    # y ticks of the 1-5 scale in each of the four goal panels; none at 0
+    assert labels.count("1") == labels.count("5") == 4 and "0" not in labels
+    # a marker per phase for each of the 4 terms and the pooled one in each of the 4 goal
+    # panels, two more for the legend
+    circles = list(root.iter("{http://www.w3.org/2000/svg}circle"))
+    assert len(circles) == 4 * 5 * 2 + 2
 
 
 def test_report_json_has_exactly_the_listed_keys(report_dir):
@@ -63,8 +77,8 @@ def test_report_md_has_both_tables_apa_sentences_and_items(report_dir):
 
 def test_report_html_is_self_contained(report_dir):
     page = (report_dir / "report.html").read_text()
-    assert page.count('src="data:image/png;base64,') == 2
-    assert "src=\"means.png\"" not in page and "<table>" in page
+    assert page.count("<svg ") == 2 and page.count('<figure role="img"') == 2
+    assert "means.svg" not in page and "<table>" in page
 
 
 def test_means_csv_layout_like_table_3_1(report_dir):
