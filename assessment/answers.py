@@ -198,7 +198,7 @@ def convert_columns(table, columns, *, scale=(1.0, 5.0), labels=None):
         # one-byte columns: one gather from a (columns x 256) table into the row-major
         # matrix, instead of a column at a time (each of which strides over all of it)
         js = list(tables)
-        codes = np.stack([table.columns[columns[j]].view(np.uint8) for j in js], axis=1)
+        codes = table.byte_codes([columns[j] for j in js])
         lookups = np.stack([tables[j] for j in js])
         digits = np.arange(ord("0"), ord("9") + 1)
         if np.array_equal(lookups[:, digits], np.broadcast_to(digits - ord("0"), (

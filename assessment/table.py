@@ -4,8 +4,13 @@ One job: turn a (possibly large) CSV file into a header and one ``numpy`` array 
 per column, with the file line of every row, so that scores can be converted a column at a
 time (:mod:`assessment.answers`) instead of a cell at a time.
 
-Two paths give the same :class:`Table`:
+Three paths give the same :class:`Table`:
 
+* **the usual file** (key cells, then one-digit answers, every line alike, nothing to strip):
+  :func:`assessment.digits.scan_digits`, a few whole-array operations, also handing on the
+  answers' byte matrix so that they are converted without being gathered column by column.
+  Any other file takes one of the two careful paths below (``read_table(path, fast=False)``
+  always does), whose messages name file, row and column.
 * **unquoted files** (no ``"`` anywhere, what spreadsheets and scripts usually write): the bytes
   are scanned with ``numpy`` in blocks of about 16 MB, lines and delimiters found with
   ``flatnonzero``, and each column gathered into a fixed-width byte array. No Python call per
@@ -27,6 +32,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .digits import scan_digits
 from .errors import InputError, where
 
 __all__ = ["Table", "read_table"]
@@ -56,6 +62,10 @@ class Table:
         What was unusual (byte-order mark, delimiter, Qualtrics rows), also logged.
     header_line : int
         File line of the header.
+    digits : tuple or None
+        ``(first, codes)`` when the fast path read the file: ``codes`` is the (rows, q)
+        ``uint8`` matrix of the ASCII digits of the q answer columns from column ``first`` on
+        (``columns`` holds the same cells), else ``None``.
     """
 
     path: str
@@ -64,6 +74,29 @@ class Table:
     lines: np.ndarray
     notes: list = field(default_factory=list)
     header_line: int = 1
+    digits: tuple = None
+
+    def byte_codes(self, columns):
+        """The cells of one-byte columns as a (rows, len(columns)) ``uint8`` matrix.
+
+        Parameters
+        ----------
+        columns : list of int
+            Column indices, each of dtype ``S1``.
+
+        Returns
+        -------
+        numpy.ndarray of uint8
+            A view of :attr:`digits` when the columns are consecutive answer columns of the
+            fast path (no copy), else the columns stacked.
+        """
+        if self.digits is not None:
+            first, codes = self.digits
+            a = columns[0] - first if columns else -1
+            if a >= 0 and list(columns) == list(range(columns[0], columns[0] + len(columns))) \
+                    and a + len(columns) <= codes.shape[1]:
+                return codes[:, a:a + len(columns)]
+        return np.stack([self.columns[c].view(np.uint8) for c in columns], axis=1)
 
     @property
     def n_rows(self):
@@ -261,13 +294,16 @@ def _skip_qualtrics(header, rows, lines, path, notes):
     return rows, lines
 
 
-def read_table(path):
+def read_table(path, *, fast=True):
     """Read the CSV file at ``path`` into a :class:`Table`.
 
     Parameters
     ----------
     path : str or os.PathLike
         File to read (UTF-8, with or without a byte-order mark; ``,`` or ``;`` delimited).
+    fast : bool, optional
+        Try the fast path for the usual layout first (default True); False: the careful
+        paths only (the same table, slower; for tests).
 
     Returns
     -------
@@ -297,7 +333,7 @@ def read_table(path):
         raise InputError(where(name) + "no such file") from None
     except IsADirectoryError:
         raise InputError(where(name) + "is a directory, not a CSV file") from None
-    notes = []
+    notes, digits = [], None
     if data.startswith(_BOM):
         data = data[len(_BOM):]
         notes.append(f"{name}: removed a UTF-8 byte-order mark")
@@ -327,7 +363,13 @@ def read_table(path):
         header = _split_header(first, delimiter, name, header_line)
         newline = data.find(b"\n", lead)
         body = len(data) if newline < 0 else newline + 1
-        columns, lines = _scan(data, body, len(header), ord(delimiter), name, header_line + 1)
+        quick = scan_digits(data, body, len(header), ord(delimiter), header_line + 1) \
+            if fast else None
+        if quick is not None:
+            columns, lines, digits = quick
+        else:
+            columns, lines = _scan(data, body, len(header), ord(delimiter), name,
+                                   header_line + 1)
     for note in notes:
         log.warning(note)
-    return Table(name, header, columns, lines, notes, header_line)
+    return Table(name, header, columns, lines, notes, header_line, digits)

@@ -1,0 +1,162 @@
+"""The fast path of :mod:`assessment.table`: key cells, then one-digit answers, every line alike.
+
+One job: recognise the usual survey file — no quotes, no spaces around cells, no blank lines, every line
+``key, …, key, d, d, …, d`` with the same number of one-digit answers at its end — and cut it
+into the same byte columns as the careful reader (:func:`assessment.table.read_table` with
+``fast=False``), in a few whole-array operations: one search for the newlines, one gather of
+each line's fixed-width tail of answers, one of its key cells. Anything else (a text answer,
+an empty or two-digit cell, a space to strip, a ``\\r``, a row of another length) makes
+:func:`scan_digits` return ``None`` and the careful reader reads the file, so that its messages
+(file, row, column) are the only ones a user ever sees; ``tests/test_assessment_fastread.py``
+checks that both readers give the same table.
+"""
+
+import numpy as np
+from numpy.lib.stride_tricks import as_strided
+
+__all__ = ["scan_digits"]
+
+_NEWLINE, _ZERO = 10, 48
+_PADDING = (9, 32)              # tab and space: the careful reader strips them off cells
+
+
+def _windows(buf, starts, width):
+    """``buf[s:s + width]`` for each start, as an (n, width) array; zeros past the end.
+
+    Each line is a contiguous row of a strided view of ``buf``, so that numpy copies whole
+    rows instead of gathering every byte by index; the rows that reach past the end of
+    ``buf`` (only the last lines can) come from a padded copy of its last bytes.
+    """
+    n = starts.size
+    if width == 0 or n == 0:
+        return np.zeros((n, width), dtype=np.uint8)
+    limit = buf.size - width                  # rows starting after it reach past the end
+    cut = int(np.searchsorted(starts, limit, side="right"))   # starts increase
+    if cut == n:
+        return as_strided(buf, shape=(limit + 1, width), strides=(1, 1),
+                          writeable=False)[starts]
+    low = int(starts[cut])
+    rest = np.concatenate([buf[low:], np.zeros(width, dtype=np.uint8)])
+    out = np.empty((n, width), dtype=np.uint8)
+    if cut:
+        out[:cut] = as_strided(buf, shape=(limit + 1, width), strides=(1, 1),
+                               writeable=False)[starts[:cut]]
+    out[cut:] = as_strided(rest, shape=(rest.size - width + 1, width), strides=(1, 1),
+                           writeable=False)[starts[cut:] - low]
+    return out
+
+
+def _cells(buf, begins, bounds, j):
+    """Byte column ``j`` of the key region: cells ``[bounds[:, j], bounds[:, j + 1])``."""
+    start = bounds[:, j] + (j > 0)             # past the delimiter before it
+    lengths = bounds[:, j + 1] - start
+    width = int(lengths.max(initial=0))
+    if width == 0:
+        return np.zeros(begins.size, dtype="S1")
+    rows = _windows(buf, begins + start, width)
+    rows[np.arange(width)[None, :] >= lengths[:, None]] = 0
+    return rows.view(f"S{width}").ravel()
+
+
+def _padded_edge(keys, at_delimiter, key_length):
+    """Whether a key cell begins or ends with a space or a tab (inner ones, as in
+    ``Fall 2008``, are the cell's own)."""
+    pad = np.zeros(keys.shape, dtype=bool)
+    for b in _PADDING:
+        pad |= keys == b
+    if not pad.any():
+        return False
+    n, width = keys.shape
+    edge = np.zeros((n, width + 2), dtype=bool)          # a boundary on either side
+    edge[:, 0] = True
+    edge[:, 1:-1] = at_delimiter
+    edge[np.arange(n), key_length + 1] = True
+    return bool((pad & (edge[:, :-2] | edge[:, 2:])).any())
+
+
+def _tail_length(first, delimiter, ncols):
+    """How many cells at the end of the first line are one digit (the answers)."""
+    cells = first.split(bytes([delimiter]))
+    if len(cells) != ncols:
+        return 0
+    q = 0
+    for cell in reversed(cells):
+        if len(cell) != 1 or not 48 <= cell[0] <= 57:
+            break
+        q += 1
+    return q if q < ncols else 0             # at least one key cell before them
+
+
+def scan_digits(data, start, ncols, delimiter, first_line):
+    """The byte columns of an unquoted body in the usual layout, or ``None``.
+
+    Parameters
+    ----------
+    data : bytes
+        The whole file (without a byte-order mark).
+    start : int
+        Offset of the first data line (just after the header's newline).
+    ncols : int
+        Number of header columns.
+    delimiter : int
+        The delimiter byte (``ord(",")`` or ``ord(";")``).
+    first_line : int
+        File line number of the first data line.
+
+    Returns
+    -------
+    tuple or None
+        ``(columns, lines, digits)``: one byte array per column as
+        :func:`assessment.table.read_table` gives them, the file line of each row, and
+        ``(first, codes)`` with ``codes`` the (rows, q) ``uint8`` ASCII codes of the q answer
+        columns starting at column ``first`` (for :func:`assessment.answers.convert_columns`
+        to read without stacking). ``None`` if any line is not in the layout.
+
+    Examples
+    --------
+    >>> columns, lines, (first, codes) = scan_digits(b"id,Q1,Q2\\na,3,4\\nbb,5,1\\n", 9, 3,
+    ...                                              ord(","), 2)
+    >>> [c.tolist() for c in columns], lines.tolist(), first, (codes - 48).tolist()
+    ([[b'a', b'bb'], [b'3', b'5'], [b'4', b'1']], [2, 3], 1, [[3, 4], [5, 1]])
+    >>> scan_digits(b"id,Q1\\na,3\\nb,x\\n", 6, 2, ord(","), 2) is None
+    True
+    """
+    end = len(data)
+    while end > start and data[end - 1] == _NEWLINE:     # final newline(s): no row there
+        end -= 1
+    if end <= start:
+        return None
+    first_end = data.find(b"\n", start, end)
+    q = _tail_length(data[start:end if first_end < 0 else first_end], delimiter, ncols)
+    if q == 0:
+        return None
+    p = ncols - q
+    buf = np.frombuffer(data, dtype=np.uint8, count=end)
+    ends = np.flatnonzero(buf[start:] == _NEWLINE) + start
+    ends = np.append(ends, end)
+    begins = np.empty_like(ends)
+    begins[0], begins[1:] = start, ends[:-1] + 1
+    key_length = ends - 2 * q - begins           # the keys, up to the delimiter before Q1
+    if (key_length < 0).any():
+        return None
+    tail = _windows(buf, ends - 2 * q, 2 * q)
+    answers = tail[:, 1::2]
+    if (tail[:, 0::2] != delimiter).any() or ((answers - np.uint8(_ZERO)) > 9).any():
+        return None
+    width = int(key_length.max())
+    keys = _windows(buf, begins, width)
+    keys[np.arange(width)[None, :] >= key_length[:, None]] = 0
+    at_delimiter = keys == delimiter
+    if (at_delimiter.sum(1) != p - 1).any():
+        return None
+    if _padded_edge(keys, at_delimiter, key_length):
+        return None
+    bounds = np.empty((ends.size, p + 1), dtype=np.int64)
+    bounds[:, 0], bounds[:, -1] = 0, key_length
+    # row-major positions of the delimiters, p - 1 per row: their columns in row order
+    if p > 1:
+        bounds[:, 1:-1] = (np.flatnonzero(at_delimiter) % width).reshape(-1, p - 1)
+    columns = [_cells(buf, begins, bounds, j) for j in range(p)]
+    columns += [answers[:, j].view("S1") for j in range(q)]
+    lines = first_line + np.arange(ends.size, dtype=np.int64)
+    return columns, lines, (p, answers)

@@ -1,0 +1,157 @@
+"""The fast path of the survey reader (assessment.digits) against the careful reader.
+
+The careful reader (``read_table(path, fast=False)``: numpy blocks or Python's csv module) is
+the reference: on every shipped CSV and on random files, some in the fast path's layout and
+some just outside it, both must give the same table (header, cells, dtypes, lines, notes) and
+the same scores, or the same one-line error.
+"""
+
+from importlib.resources import files
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from assessment.answers import convert_columns
+from assessment.errors import InputError
+from assessment.survey import load_survey
+from assessment.table import read_table
+
+DATA = Path(str(files("assessment") / "data"))
+EXPORTS = Path(__file__).parent / "assessment_exports"
+FIXTURES = sorted(DATA.glob("*.csv")) + sorted(EXPORTS.rglob("*.csv"))
+ITEMS = "item,goal\nQ1,A\nQ2,A\nQ3,B\nQ4,B\n"
+
+
+def outcome(path, fast):
+    """The table read from ``path`` (or the message it raised), and its scores."""
+    try:
+        t = read_table(path, fast=fast)
+    except InputError as exc:
+        return str(exc), None, None
+    try:
+        scores = convert_columns(t, list(range(3, len(t.header))))[0] \
+            if len(t.header) > 3 else None
+    except InputError as exc:
+        scores = str(exc)
+    return t, scores, t.digits is not None
+
+
+def assert_same(path):
+    """Both readers give the same table, dtypes, scores or error; returns whether the fast
+    path read the file."""
+    a, sa, quick = outcome(path, True)
+    b, sb, careful = outcome(path, False)
+    assert not careful                                   # the reference never takes it
+    if isinstance(a, str) or isinstance(b, str):
+        assert a == b
+        return False
+    assert (a.path, a.header, a.notes, a.header_line) == (b.path, b.header, b.notes,
+                                                          b.header_line)
+    assert a.lines.dtype == b.lines.dtype and a.lines.tolist() == b.lines.tolist()
+    assert len(a.columns) == len(b.columns)
+    for x, y in zip(a.columns, b.columns):
+        assert x.dtype == y.dtype and x.tolist() == y.tolist()
+    if isinstance(sa, str) or isinstance(sb, str):
+        assert sa == sb
+    elif sa is not None:
+        np.testing.assert_array_equal(sa, sb)           # nan where both are missing
+    return quick
+
+
+def test_fixtures_read_the_same_by_both_paths():
+    assert len(FIXTURES) >= 10
+    quick = {p.name: assert_same(p) for p in FIXTURES}
+    # the shipped sample survey is in the usual layout: read by the fast path
+    assert quick["sample_survey.csv"]
+    # quoted exports and map files are not: the careful reader read them
+    assert not quick["google_forms.csv"] and not quick["sample_items.csv"]
+
+
+def _random_file(rng, path):
+    """A small survey CSV, in the fast layout or with one of the things that leave it."""
+    n_items = int(rng.integers(1, 5))
+    rows = int(rng.integers(1, 40))
+    ids = [("s" * int(rng.integers(1, 4)) + str(int(rng.integers(0, 10 ** rng.integers(1, 6)))))
+           for _ in range(rows)]
+    body = [[ids[i], f"T{i % 3}", ("pre", "post")[i % 2]]
+            + [str(v) for v in rng.integers(0, 10, n_items)] for i in range(rows)]
+    header = ["student_id", "term", "phase"] + [f"Q{j + 1}" for j in range(n_items)]
+    change = rng.integers(0, 13)
+    r, c = int(rng.integers(0, rows)), int(rng.integers(0, n_items + 3))
+    if change == 1:
+        body[r][c] = ""                                  # an empty cell
+    elif change == 2:
+        body[r][c] = " " + body[r][c]                     # padding to strip
+    elif change == 3:
+        body[r][c] = "Agree"                             # a text answer
+    elif change == 4:
+        body[r][c] = "12"                                # two digits
+    elif change == 5:
+        body[r].append("3")                              # a row too long
+    elif change == 6:
+        body[r][0] = "é" + body[r][0]                    # UTF-8 in a key
+    elif change == 11:
+        body[r][1] = "Fall 20" + body[r][1]             # an inner space: the cell's own
+    delimiter = ";" if change == 7 else ","
+    newline = "\r\n" if change == 8 else "\n"
+    lines = [delimiter.join(header)] + [delimiter.join(row) for row in body]
+    if change == 9:
+        lines.insert(1 + r, "")                          # a blank line
+    text = newline.join(lines) + ("" if change == 10 else newline * int(rng.integers(1, 3)))
+    path.write_bytes(text.encode("utf-8"))
+
+
+def test_random_files_read_the_same_by_both_paths(tmp_path):
+    rng = np.random.default_rng(2026)
+    quick = 0
+    for k in range(300):
+        path = tmp_path / f"s{k}.csv"
+        _random_file(rng, path)
+        quick += assert_same(path)
+    assert 60 < quick < 300                  # both paths were exercised
+
+
+def _survey(tmp_path, bad=None):
+    """A 200-row survey in the fast layout, with ``bad`` = (row index, column, cell)."""
+    rng = np.random.default_rng(4)
+    lines = ["student_id,term,phase,Q1,Q2,Q3,Q4"]
+    for s in range(100):
+        for phase in ("pre", "post"):
+            lines.append(f"s{s},F08,{phase}," + ",".join(map(str, rng.integers(1, 6, 4))))
+    if bad is not None:
+        row, column, cell = bad
+        cells = lines[row].split(",")
+        cells[column] = cell
+        lines[row] = ",".join(cells)
+    survey, items = tmp_path / "survey.csv", tmp_path / "items.csv"
+    survey.write_text("\n".join(lines) + "\n")
+    items.write_text(ITEMS)
+    return survey, items
+
+
+def test_fast_path_reads_what_the_careful_path_reads(tmp_path):
+    survey, items = _survey(tmp_path)
+    assert read_table(survey).digits is not None
+    quick = load_survey(survey, items)
+    expected = np.array([[float(v) for v in line.split(",")[3:]]
+                         for line in survey.read_text().splitlines()[1:]])
+    np.testing.assert_array_equal(quick.scores, expected)     # parsed with float() here
+
+
+@pytest.mark.parametrize("cell, message", [
+    ("x", r"survey\.csv, row 58, column Q2: answer 'x' is not a number"),
+    ("7", r"survey\.csv, row 58, column Q2: score '7' is outside the scale \[1, 5\]"),
+    ("", None),
+])
+def test_bad_cell_is_named_by_row_and_column(tmp_path, cell, message):
+    # line 58 of the file is the 57th data row; column 4 is Q2
+    survey, items = _survey(tmp_path, bad=(57, 4, cell))
+    # '7' is one digit: the fast path reads the file and the conversion names the cell;
+    # 'x' and '' leave the fast layout, and the careful reader names it
+    assert (read_table(survey).digits is not None) == (cell == "7")
+    if message is None:                                   # an empty cell is a missing answer
+        assert np.isnan(load_survey(survey, items).scores[56, 1])
+        return
+    with pytest.raises(InputError, match=message):
+        load_survey(survey, items)
