@@ -34,6 +34,8 @@ SCALES = {
 }
 """Built-in 5-point text scales (label, lower case, → score)."""
 
+_ZERO = ord("0")
+
 MISSING = frozenset({"", "na", "n/a", "nan", "-", "not applicable"})
 """Cells (lower case) that mark a missing answer."""
 
@@ -154,6 +156,11 @@ def convert_columns(table, columns, *, scale=(1.0, 5.0), labels=None):
         mark nor a known label, or that is outside the scale; or of two labels from
         different built-in scales.
     """
+    digits = table.digit_codes(columns)
+    if digits is not None and digits.size and scale[0] <= int(digits.min()) - _ZERO and \
+            int(digits.max()) - _ZERO <= scale[1]:
+        # the fast path's one-digit answers, every one within the scale: each its own score
+        return digits - float(_ZERO), None
     rows = table.n_rows
     out = np.empty((rows, len(columns)))
     parsed, texts = [], {}
@@ -198,7 +205,7 @@ def convert_columns(table, columns, *, scale=(1.0, 5.0), labels=None):
         # one-byte columns: one gather from a (columns x 256) table into the row-major
         # matrix, instead of a column at a time (each of which strides over all of it)
         js = list(tables)
-        codes = table.byte_codes([columns[j] for j in js])
+        codes = np.stack([table.columns[columns[j]].view(np.uint8) for j in js], axis=1)
         lookups = np.stack([tables[j] for j in js])
         digits = np.arange(ord("0"), ord("9") + 1)
         if np.array_equal(lookups[:, digits], np.broadcast_to(digits - ord("0"), (

@@ -46,6 +46,12 @@ def _windows(buf, starts, width):
     return out
 
 
+def _blank_past(rows, lengths):
+    """Zero the bytes of each row past its length (in place): a shorter cell of an ``S``
+    column is padded with zeros."""
+    np.multiply(rows, np.arange(rows.shape[1])[None, :] < lengths[:, None], out=rows)
+
+
 def _cells(buf, begins, bounds, j):
     """Byte column ``j`` of the key region: cells ``[bounds[:, j], bounds[:, j + 1])``."""
     start = bounds[:, j] + (j > 0)             # past the delimiter before it
@@ -54,7 +60,7 @@ def _cells(buf, begins, bounds, j):
     if width == 0:
         return np.zeros(begins.size, dtype="S1")
     rows = _windows(buf, begins + start, width)
-    rows[np.arange(width)[None, :] >= lengths[:, None]] = 0
+    _blank_past(rows, lengths)
     return rows.view(f"S{width}").ravel()
 
 
@@ -145,7 +151,7 @@ def scan_digits(data, start, ncols, delimiter, first_line):
         return None
     width = int(key_length.max())
     keys = _windows(buf, begins, width)
-    keys[np.arange(width)[None, :] >= key_length[:, None]] = 0
+    _blank_past(keys, key_length)
     at_delimiter = keys == delimiter
     if (at_delimiter.sum(1) != p - 1).any():
         return None

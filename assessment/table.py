@@ -76,27 +76,29 @@ class Table:
     header_line: int = 1
     digits: tuple = None
 
-    def byte_codes(self, columns):
-        """The cells of one-byte columns as a (rows, len(columns)) ``uint8`` matrix.
+    def digit_codes(self, columns):
+        """The ASCII codes of answer columns read by the fast path, without a copy.
 
         Parameters
         ----------
         columns : list of int
-            Column indices, each of dtype ``S1``.
+            Column indices.
 
         Returns
         -------
-        numpy.ndarray of uint8
-            A view of :attr:`digits` when the columns are consecutive answer columns of the
-            fast path (no copy), else the columns stacked.
+        numpy.ndarray of uint8 or None
+            A (rows, len(columns)) view of :attr:`digits` when the columns are consecutive
+            answer columns of the fast path, else ``None``.
         """
-        if self.digits is not None:
-            first, codes = self.digits
-            a = columns[0] - first if columns else -1
-            if a >= 0 and list(columns) == list(range(columns[0], columns[0] + len(columns))) \
-                    and a + len(columns) <= codes.shape[1]:
-                return codes[:, a:a + len(columns)]
-        return np.stack([self.columns[c].view(np.uint8) for c in columns], axis=1)
+        if self.digits is None or not columns:
+            return None
+        first, codes = self.digits
+        a = columns[0] - first
+        if a >= 0 and list(columns) == list(range(columns[0], columns[0] + len(columns))) \
+                and a + len(columns) <= codes.shape[1]:
+            return codes[:, a:a + len(columns)]
+        return None
+
 
     @property
     def n_rows(self):
