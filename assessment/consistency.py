@@ -29,13 +29,19 @@ import re
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import stats as _st
+from scipy import special as _sp
 
 from .csvfile import read_csv
 from .errors import InputError, where
 
 __all__ = ["PValue", "parse_p", "feasible_df2", "check_pairs", "check_table", "TermCheck",
            "PairCheck", "format_ranges"]
+
+def _f_sf(F, df1, df2):
+    """P(F(df1, df2) > F), as ``scipy.stats.f.sf`` computes it (the same ``fdtrc``), without
+    importing scipy.stats (a third of a second)."""
+    return _sp.fdtrc(df1, df2, np.maximum(F, 0.0))
+
 
 _P_PATTERN = re.compile(r"^\s*(<|<=|≤)?\s*(\d*\.?\d*)\s*$")
 
@@ -149,11 +155,11 @@ def feasible_df2(F, p, *, df1=1, max_df2=10_000, f_rounded=False):
     df2 = np.arange(1, int(max_df2) + 1)
     if f_rounded:
         half = 0.5 * 10.0 ** -_decimals(F)
-        p_max = _st.f.sf(max(value - half, 0.0), df1, df2)
-        p_min = _st.f.sf(value + half, df1, df2)
+        p_max = _f_sf(max(value - half, 0.0), df1, df2)
+        p_min = _f_sf(value + half, df1, df2)
         ok = (p_max >= pv.low) & (p_min < pv.high)
     else:
-        pvals = _st.f.sf(value, df1, df2)
+        pvals = _f_sf(value, df1, df2)
         ok = (pvals >= pv.low) & (pvals < pv.high)
     return df2[ok]
 
@@ -310,8 +316,8 @@ def check_pairs(records, *, max_df2=10_000, f_rounded=False):
     for rec in records:
         df1 = int(rec.get("df1") or 1)
         df2 = feasible_df2(rec["F"], rec["p"], df1=df1, max_df2=max_df2, f_rounded=f_rounded)
-        limit = float(_st.chi2.sf(df1 * float(rec["F"]), df1))
-        every = _st.f.sf(float(rec["F"]), df1, np.arange(1, int(max_df2) + 1))
+        limit = float(_sp.chdtrc(df1, max(df1 * float(rec["F"]), 0.0)))
+        every = _f_sf(float(rec["F"]), df1, np.arange(1, int(max_df2) + 1))
         span = (float(min(every.min(), limit)), float(max(every.max(), limit)))
         pair = PairCheck(str(rec["term"]), str(rec["goal"]), str(rec["F"]), str(rec["p"]),
                          df1, df2, None, limit, span)
@@ -328,7 +334,7 @@ def check_pairs(records, *, max_df2=10_000, f_rounded=False):
         common = np.array([], dtype=int) if common is None else common
         for pair in pairs:
             if common.size:
-                pv = _st.f.sf(float(pair.F), pair.df1, common)
+                pv = _f_sf(float(pair.F), pair.df1, common)
                 pair.p_at_term = (float(pv.min()), float(pv.max()))
             pair.decision_error = _decision_error(pair)
         out.append(TermCheck(term, pairs, common, pairs[0].df1, max_df2))
@@ -339,11 +345,11 @@ def _p_range(F, df1, df2, f_rounded):
     """Smallest and largest p that F gives at one df2 (F within its rounding if asked)."""
     value = float(F)
     if not f_rounded:
-        p = float(_st.f.sf(value, df1, df2))
+        p = float(_f_sf(value, df1, df2))
         return p, p
     half = 0.5 * 10.0 ** -_decimals(F)
-    return (float(_st.f.sf(value + half, df1, df2)),
-            float(_st.f.sf(max(value - half, 0.0), df1, df2)))
+    return (float(_f_sf(value + half, df1, df2)),
+            float(_f_sf(max(value - half, 0.0), df1, df2)))
 
 
 SIGNIFICANCE = 0.05
