@@ -23,6 +23,8 @@ References
    *Educ. Psychol. Meas.* 63, 537–553.
 4. Feldt, L. S. (1965). The approximate sampling distribution of Kuder-Richardson reliability
    coefficient twenty. *Psychometrika* 30, 357–370.
+5. Dowell, M., Jarratt, P. (1971). A modified regula falsi method for computing the root of
+   an equation. *BIT* 11, 168–174.
 """
 
 import math
@@ -42,9 +44,11 @@ def _check(confidence):
 def _ncp(t, df, target):
     """The noncentrality λ with P(T_{df, λ} <= t) = target (decreasing in λ).
 
-    Bisection to 1e-12 (relative to max(1, |λ|)) on ``scipy.special.nctdtr``, the function
+    Regula falsi with the Illinois modification (ref. 5: the end that stays
+    has its value halved, so both ends close in, superlinearly) until the bracket is 1e-12
+    wide (relative to max(1, |λ|)), on ``scipy.special.nctdtr``, the function
     ``scipy.stats.nct.cdf`` calls: neither scipy.stats nor scipy.optimize is imported, which
-    would cost more than the whole interval.
+    would cost more than the whole interval. A dozen evaluations instead of bisection's forty.
     """
     def f(lam):
         return _sp.nctdtr(df, lam, t) - target
@@ -53,19 +57,34 @@ def _ncp(t, df, target):
     # (far out, nctdtr returns nan)
     half = 5.0 * math.sqrt(1.0 + t * t / (2.0 * df))
     lo, hi = t - half, t + half
-    while f(lo) < 0:
+    f_lo, f_hi = f(lo), f(hi)
+    while f_lo < 0:
         lo -= half
-    while f(hi) > 0:
+        f_lo = f(lo)
+    while f_hi > 0:
         hi += half
+        f_hi = f(hi)
+    side = 0
     while hi - lo > 1e-12 * max(1.0, abs(lo)):
-        mid = 0.5 * (lo + hi)
-        if mid in (lo, hi):              # no float between them: as close as it gets
-            break
-        if f(mid) > 0:
-            lo = mid
+        mid = (lo * f_hi - hi * f_lo) / (f_hi - f_lo) if f_lo != f_hi else lo
+        if not lo < mid < hi:            # the secant fell on an end: bisect instead
+            mid = 0.5 * (lo + hi)
+            if not lo < mid < hi:        # no float between them: as close as it gets
+                break
+        f_mid = f(mid)
+        if f_mid == 0:
+            return float(mid)
+        if f_mid > 0:                    # f decreases: the root is above mid
+            lo, f_lo = mid, f_mid
+            if side == 1:
+                f_hi *= 0.5
+            side = 1
         else:
-            hi = mid
-    return 0.5 * (lo + hi)
+            hi, f_hi = mid, f_mid
+            if side == -1:
+                f_lo *= 0.5
+            side = -1
+    return float(0.5 * (lo + hi))
 
 
 def d_z_interval(d_z, n, *, confidence=0.95):

@@ -73,9 +73,17 @@ def _matrix(Y, name="Y", min_n=2):
 
 
 def _pair(pre, post):
-    """Return ``(pre, post)`` as equal-length 1-D float arrays without ``nan``."""
-    Y = _matrix(np.column_stack([np.ravel(pre), np.ravel(post)]), "pre/post")
-    return Y[:, 0], Y[:, 1]
+    """Return ``(pre, post)`` as equal-length 1-D float arrays without ``nan`` (not copied
+    when they are such arrays already: the columns of a Fortran-ordered (n, k) array)."""
+    x, y = (np.asarray(a, dtype=float).ravel() for a in (pre, post))
+    if x.size != y.size:
+        raise InputError(f"pre and post must have the same length; got {x.size} and {y.size}")
+    if x.size < 2:
+        raise InputError(f"pre/post needs n >= 2 students and k >= 2 phases; got n={x.size}, "
+                         "k=2")
+    if np.isnan(x).any() or np.isnan(y).any():
+        raise InputError("pre/post has missing values: drop incomplete students first")
+    return x, y
 
 
 def _scalar(a):
@@ -477,6 +485,30 @@ def _average_ranks(a):
     return average[np.searchsorted(distinct, a)], tie_counts
 
 
+def _signed_rank_sums(d):
+    """T+ and T− of the non-zero differences ``d`` (ranks of |d|, ties averaged), and the size
+    of each group of ties.
+
+    The positive and the negative differences are sorted apart, and each distinct |d| is
+    counted in both by a binary search of the few distinct values (goal-score differences take
+    few), not of every difference. The sums are exact (ranks are multiples of 1/2), so they
+    equal those of :func:`_average_ranks`.
+
+    Examples
+    --------
+    >>> _signed_rank_sums(np.array([0.5, -0.25, -0.5, 1.0]))
+    (np.float64(6.5), np.float64(3.5), array([1, 2, 1]))
+    """
+    up, down = np.sort(d[d > 0]), np.sort(-d[d < 0])
+    distinct = np.union1d(*(a[np.concatenate([[True], a[1:] != a[:-1]])] if a.size else a
+                            for a in (up, down)))
+    counts = [np.searchsorted(a, distinct, "right") - np.searchsorted(a, distinct, "left")
+              for a in (up, down)]
+    tie_counts = counts[0] + counts[1]
+    average = np.cumsum(tie_counts) - (tie_counts - 1) / 2.0
+    return (counts[0] * average).sum(), (counts[1] * average).sum(), tie_counts
+
+
 def wilcoxon(pre, post):
     r"""Wilcoxon signed-rank test of post − pre; zero differences are dropped.
 
@@ -533,13 +565,15 @@ def wilcoxon(pre, post):
     out = {"n_nonzero": int(m), "n_zero": int(d.size - m)}
     if m == 0:
         return {"W": 0.0, "p": 1.0, **out, "method": "none"}
-    ranks, tie_counts = _average_ranks(np.abs(nonzero))
-    t_plus = ranks[nonzero > 0].sum()
-    W = float(min(t_plus, ranks[nonzero < 0].sum()))
     if m <= EXACT_WILCOXON_MAX:
+        ranks, tie_counts = _average_ranks(np.abs(nonzero))
+        t_plus = ranks[nonzero > 0].sum()
+        W = float(min(t_plus, ranks[nonzero < 0].sum()))
         p = min(1.0, 2 * _exact_wilcoxon_cdf(W, ranks))
         method = "exact"
     else:
+        t_plus, t_minus, tie_counts = _signed_rank_sums(nonzero)
+        W = float(min(t_plus, t_minus))
         var = m * (m + 1) * (2 * m + 1) / 24 - (tie_counts**3 - tie_counts).sum() / 48
         z = (t_plus - m * (m + 1) / 4) / np.sqrt(var)
         p = float(2 * _sp.ndtr(-abs(z)))

@@ -361,3 +361,14 @@ def test_average_ranks_match_scipy_rankdata(levels):
     ranks, ties = stats._average_ranks(a)
     np.testing.assert_array_equal(ranks, st.rankdata(a))
     assert ties.tolist() == np.unique(a, return_counts=True)[1].tolist()
+
+
+@pytest.mark.parametrize("levels", [3, 12, 5000])
+def test_signed_rank_sums_match_scipy_rankdata(levels):
+    # the normal-approximation path's T+ and T- without ranking every difference
+    d = np.round(np.random.default_rng(levels).normal(0.2, 1, 20_000) * levels) / levels
+    d = d[d != 0]
+    ranks = st.rankdata(np.abs(d))
+    t_plus, t_minus, ties = stats._signed_rank_sums(d)
+    assert t_plus == ranks[d > 0].sum() and t_minus == ranks[d < 0].sum()
+    assert ties.tolist() == np.unique(np.abs(d), return_counts=True)[1].tolist()
