@@ -48,17 +48,20 @@ def item_table(survey):
     bounds = np.concatenate([[0], np.cumsum(np.bincount(label, minlength=n_terms * k))])
     for b in range(n_terms * k):
         X = survey.scores[as_slice(order[bounds[b]:bounds[b + 1]])]
+        total = X.sum(0)
         with np.errstate(invalid="ignore", divide="ignore"):
-            if not np.isnan(X).any():       # every answer there: no masks to build
+            if not np.isnan(total).any():   # every answer there: two passes, no masks
                 count = np.full(X.shape[1], X.shape[0])
-                m = X.sum(0) / X.shape[0]
-                dev = X - m
+                m = total / X.shape[0]
+                # from the raw sum of squares: on a bounded scale the cancellation is far
+                # below the table's two decimals
+                var = (np.einsum("ij,ij->j", X, X) - count * m * m) / (count - 1)
             else:
                 ok = ~np.isnan(X)
                 count = ok.sum(0)
                 m = np.where(ok, X, 0.0).sum(0) / count
                 dev = np.where(ok, X - m, 0.0)
-            var = np.einsum("ij,ij->j", dev, dev) / (count - 1)
+                var = np.einsum("ij,ij->j", dev, dev) / (count - 1)
         t, j = divmod(b, k)
         n[t, j], mean[t, j] = count, m
         sd[t, j] = np.where(count > 1, np.sqrt(np.maximum(var, 0.0)), np.nan)

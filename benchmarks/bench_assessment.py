@@ -9,7 +9,8 @@ interpreter, their imports, reading the CSV and writing their results:
 
 * **ours**: ``python -m assessment report big.csv --items MAP.csv --out DIR``: validation,
   pairing, every statistic of the report (ANOVA with ε, t, CI, d_z/d_av/g_av, Wilcoxon, Holm,
-  Cronbach's α, also pooled over the terms), tables, plots, report.md and report.json.
+  Cronbach's α, also pooled over the terms), tables, SVG figures, report.md, report.html and
+  report.json.
 * **pandas + pingouin** (:func:`baseline`, the script a coordinator would write):
   ``pandas.read_csv``, then per term × goal the goal scores, pairing by a pivot, and
   ``pingouin.rm_anova`` + ``pingouin.ttest(paired=True)`` + one-sample ``pingouin.wilcoxon`` of
@@ -17,8 +18,9 @@ interpreter, their imports, reading the CSV and writing their results:
   than ours (no pooled block, no effect-size CIs, no plots, no report).
 
 The floor (:data:`FLOOR`): fresh processes that do only part of the work, timed the same way
-in each round: the interpreter alone, the imports the report needs, reading the file and one
-numpy pass over its bytes, and ``pandas.read_csv`` of the file alone (its C reader).
+in each round: the interpreter alone, the third-party imports the report needs, the report's
+own modules imported (nothing run), reading the file and one numpy pass over its bytes, and
+``pandas.read_csv`` of the file alone (its C reader).
 
 Each side runs ``--repeat`` times, alternating (ours, baseline, ours, …), so that a shared
 machine's load falls on both alike; wall time, CPU time (user + system of the child) and peak
@@ -48,10 +50,11 @@ N_ITEMS = 21
 
 FLOOR = {
     "interpreter": "pass",
-    "imports (numpy, scipy.special, matplotlib Agg)":
-        "import numpy, scipy.special, matplotlib.figure, matplotlib.backends.backend_agg",
+    "imports (numpy, scipy.special)": "import numpy, scipy.special",
+    "imports of the report (assessment's modules: numpy, scipy.special)":
+        "import assessment.cli, assessment.survey, assessment.analysis, assessment.report",
     "imports + read the file + one numpy pass":
-        "import sys, numpy, scipy.special, matplotlib.figure, matplotlib.backends.backend_agg; "
+        "import sys, numpy, scipy.special; "
         "numpy.count_nonzero(numpy.fromfile(sys.argv[1], numpy.uint8) == 10)",
     "pandas.read_csv alone": "import sys, pandas; pandas.read_csv(sys.argv[1])",
 }
@@ -136,6 +139,11 @@ def compare_F(ours_json, base_csv):
     return max(abs(ours[k] - v) / v for k, v in base.items()), len(base)
 
 
+def _met(ok):
+    """``"met"`` or ``"not met"``."""
+    return "met" if ok else "not met"
+
+
 def markdown(result):
     """The results as a short Markdown page."""
     sz, s = result["size"], result["summary"]
@@ -164,12 +172,13 @@ def markdown(result):
         f"pingouin's on all {result['groups_compared']} term × goal groups to "
         f"{result['max_rel_diff_F']:.1e} (relative).",
         "",
-        "Targets of the issue: at least 30× — "
-        + ("met" if s["speedup_wall_best"] >= 30 else "not met")
-        + f" (wall {s['speedup_wall_best']}×, CPU {s['speedup_cpu_best']}×); under 10 s — "
-        f"{'met' if s['ours']['wall_best'] < 10 else 'not met'} (wall {s['ours']['wall_best']}"
-        f" s, CPU {s['ours']['cpu_best']} s); peak memory under 1.5 GB — "
-        f"{'met' if s['ours']['peak_mb'] < 1536 else 'not met'} ({s['ours']['peak_mb']} MB).",
+        "Targets of the issue, on CPU time (the comparable number on a shared machine) and on "
+        "wall time: at least 30× — CPU "
+        + _met(s["speedup_cpu_best"] >= 30) + f" ({s['speedup_cpu_best']}×), wall "
+        + _met(s["speedup_wall_best"] >= 30) + f" ({s['speedup_wall_best']}×); under 10 s — "
+        f"CPU {_met(s['ours']['cpu_best'] < 10)} ({s['ours']['cpu_best']} s), wall "
+        f"{_met(s['ours']['wall_best'] < 10)} ({s['ours']['wall_best']} s); peak memory "
+        f"under 1.5 GB — {_met(s['ours']['peak_mb'] < 1536)} ({s['ours']['peak_mb']} MB).",
         "",
         f"The floor, each a fresh process (best of {result['repeat']}); 30× the baseline's "
         f"CPU time would be {s['baseline']['cpu_best'] / 30:.2f} s of CPU:",

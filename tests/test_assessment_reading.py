@@ -200,7 +200,8 @@ def test_goal_without_items_is_a_note(tmp_path):
     assert any("goal 'B': none of its items (Q3)" in note for note in a.notes)
 
 
-def test_item_table_against_pandas_groupby(tmp_path):
+@pytest.mark.parametrize("missing", [0.1, 0.0])
+def test_item_table_against_pandas_groupby(tmp_path, missing):
     import pandas as pd
 
     from assessment.items import item_table
@@ -210,7 +211,8 @@ def test_item_table_against_pandas_groupby(tmp_path):
     for s in range(40):
         for term in ("F1", "F2"):
             for phase in ("post", "pre"):
-                cells = [str(v) if rng.random() > 0.1 else "" for v in rng.integers(1, 6, 3)]
+                cells = [str(v) if rng.random() >= missing else ""
+                         for v in rng.integers(1, 6, 3)]
                 lines.append(f"s{s},{term},{phase}," + ",".join(cells))
     s, i = write(tmp_path, "\n".join(lines) + "\n")
     header, rows = item_table(load_survey(s, i))
