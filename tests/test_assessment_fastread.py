@@ -155,3 +155,23 @@ def test_bad_cell_is_named_by_row_and_column(tmp_path, cell, message):
         return
     with pytest.raises(InputError, match=message):
         load_survey(survey, items)
+
+
+def test_whole_analysis_is_the_same_by_both_paths(tmp_path, monkeypatch):
+    import assessment.table as table_module
+    from assessment.analysis import analyze, to_json_dict
+
+    rng = np.random.default_rng(8)
+    lines = ["student_id,term,phase,Q1,Q2,Q3,Q4"]
+    for term in ("Fall 2008", "Spring 2009"):
+        for s in rng.permutation(150):
+            for phase in ("post", "pre"):
+                lines.append(f"s{s},{term},{phase}," + ",".join(map(str, rng.integers(1, 6, 4))))
+    survey, items = tmp_path / "survey.csv", tmp_path / "items.csv"
+    survey.write_text("\n".join(lines) + "\n")
+    items.write_text(ITEMS)
+    assert read_table(survey).digits is not None
+    quick = to_json_dict(analyze(load_survey(survey, items)))
+    monkeypatch.setattr(table_module, "scan_digits", lambda *args: None)   # careful only
+    assert read_table(survey).digits is None
+    assert to_json_dict(analyze(load_survey(survey, items))) == quick
