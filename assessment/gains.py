@@ -83,13 +83,15 @@ def normalised_gains(pre, post, *, low=1.0, high=5.0):
     mean_x, mean_y = x.mean(), y.mean()
     g_hake = (mean_y - mean_x) / (high - mean_x) if mean_x < high else np.nan
     diff, room = y - x, high - x
-    n_at_max = int(np.count_nonzero(room == 0))
+    at_max = room == 0
+    n_at_max = int(np.count_nonzero(at_max))
     # sums over every student, the excluded ones adding 0, instead of boolean-indexed copies
     with np.errstate(divide="ignore", invalid="ignore"):
-        g_sum = np.where(room == 0, 0.0, diff / room).sum()
+        g = diff / room                  # each student's g; also c where the score went up
+        g_sum = np.where(at_max, 0.0, g).sum()
         # up: room > 0 and down: x > low follow; an unchanged student (0) includes the dropped
-        c_sum = np.where(diff > 0, diff / room, np.where(diff < 0, diff / (x - low), 0.0)).sum()
-    n_dropped = int(np.count_nonzero((diff == 0) & ((x == high) | (x == low))))
+        c_sum = np.where(diff > 0, g, np.where(diff < 0, diff / (x - low), 0.0)).sum()
+    n_dropped = int(np.count_nonzero((diff == 0) & (at_max | (x == low))))
     n_g, n_c = x.size - n_at_max, x.size - n_dropped
     return {"g_hake": float(g_hake),
             "g_mean": float(g_sum / n_g) if n_g else float("nan"),

@@ -92,6 +92,12 @@ def _scalar(a):
     return float(a) if a.ndim == 0 else a
 
 
+def _abs_max(x, y):
+    """Largest absolute score of two non-empty 1-D arrays, from their extremes (two
+    reductions each, no array of absolute values)."""
+    return max(max(-float(a.min()), float(a.max())) for a in (x, y))
+
+
 def _tiny(n, k, ymax):
     """Largest sum of squares of ``n k`` scores up to ``ymax`` that counts as zero."""
     return DEGENERATE_RTOL * n * k * np.square(np.asarray(ymax, dtype=float))
@@ -347,7 +353,7 @@ def paired_t(pre, post, *, confidence=0.95):
     mean, sd = d.mean(), d.std(ddof=1)
     se = sd / np.sqrt(n)
     ss_d = np.square(d - mean).sum()
-    tiny = _tiny(n, 2, max(np.abs(x).max(), np.abs(y).max()))
+    tiny = _tiny(n, 2, _abs_max(x, y))
     t = float(_ratio(mean, se, n * mean**2 / 2, ss_d / 2, tiny))
     half = _sp.stdtrit(n - 1, 0.5 + confidence / 2) * se
     return {"n": n, "mean_diff": float(mean), "sd_diff": float(sd), "t": t, "df": n - 1,
@@ -401,15 +407,18 @@ def effect_sizes(pre, post):
     x, y = _pair(pre, post)
     n = x.size
     d = y - x
-    tiny = _tiny(n, 2, max(np.abs(x).max(), np.abs(y).max()))
+    tiny = _tiny(n, 2, _abs_max(x, y))
     mean = d.mean()
     ss_num = n * mean**2 / 2
-    d_z = float(_ratio(mean, d.std(ddof=1), ss_num, np.square(d - mean).sum() / 2, tiny))
-    ss_pre, ss_post = np.square(x - x.mean()).sum(), np.square(y - y.mean()).sum()
+    ss_d = np.square(d - mean).sum()
+    # sqrt(ss_d / (n - 1)) is d.std(ddof=1), the same operations, without a second pass
+    d_z = float(_ratio(mean, np.sqrt(ss_d / (n - 1)), ss_num, ss_d / 2, tiny))
+    mean_x, mean_y = x.mean(), y.mean()
+    ss_pre, ss_post = np.square(x - mean_x).sum(), np.square(y - mean_y).sum()
     sd_av = np.sqrt((ss_pre + ss_post) / (2 * (n - 1)))
-    d_av = float(_ratio(y.mean() - x.mean(), sd_av, ss_num, ss_pre + ss_post, tiny))
+    d_av = float(_ratio(mean_y - mean_x, sd_av, ss_num, ss_pre + ss_post, tiny))
     sd_mean = (np.sqrt(ss_pre) + np.sqrt(ss_post)) / (2 * np.sqrt(n - 1))
-    d_lakens = float(_ratio(y.mean() - x.mean(), sd_mean, ss_num, ss_pre + ss_post, tiny))
+    d_lakens = float(_ratio(mean_y - mean_x, sd_mean, ss_num, ss_pre + ss_post, tiny))
     return {"d_z": d_z, "d_av": d_av, "g_av": d_av * hedges_j(n), "d_av_lakens": d_lakens,
             "sd_av": float(sd_av)}
 

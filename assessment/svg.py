@@ -100,8 +100,8 @@ class Panel:
         for t, label in zip(xticks, xlabels):
             x = _num(float(self.px(t)))
             out.append(f'<path d="M{x},{_num(b)}V{_num(b + 4)}" stroke="#000"/>'
-                       f'<text transform="translate({x},{_num(b + 8)}) rotate(20)" '
-                       f'font-size="10">{esc(str(label))}</text>')
+                       f'<text transform="translate({x},{_num(b + 16)}) rotate(20)" '
+                       f'text-anchor="middle" font-size="10">{esc(str(label))}</text>')
         middle = self.top + self.height / 2
         out.append(f'<text transform="translate({_num(self.left - 44)},{_num(middle)}) '
                    f'rotate(-90)" text-anchor="middle">{esc(ylabel)}</text>'
