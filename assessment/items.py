@@ -7,7 +7,7 @@ a survey of millions of rows is read once.
 
 import numpy as np
 
-from .paired import as_slice
+from .paired import as_slice, block_totals
 
 __all__ = ["item_table"]
 
@@ -47,15 +47,16 @@ def item_table(survey):
     order = np.argsort(label, kind="stable")
     bounds = np.concatenate([[0], np.cumsum(np.bincount(label, minlength=n_terms * k))])
     for b in range(n_terms * k):
-        X = survey.scores[as_slice(order[bounds[b]:bounds[b + 1]])]
-        total = X.sum(0)
+        rows = as_slice(order[bounds[b]:bounds[b + 1]])
+        X = survey.scores[rows]
+        total, squares = block_totals(survey, rows, b)    # shared with the goal scores
         with np.errstate(invalid="ignore", divide="ignore"):
-            if not np.isnan(total).any():   # every answer there: two passes, no masks
+            if not np.isnan(total).any():   # every answer there: no masks, no pass here
                 count = np.full(X.shape[1], X.shape[0])
                 m = total / X.shape[0]
                 # from the raw sum of squares: on a bounded scale the cancellation is far
                 # below the table's two decimals
-                var = (np.einsum("ij,ij->j", X, X) - count * m * m) / (count - 1)
+                var = (squares - count * m * m) / (count - 1)
             else:
                 ok = ~np.isnan(X)
                 count = ok.sum(0)

@@ -11,7 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["GoalScores", "goal_scores", "POOLED", "as_slice"]
+__all__ = ["GoalScores", "goal_scores", "POOLED", "as_slice", "block_totals"]
 
 log = logging.getLogger(__name__)
 
@@ -113,6 +113,31 @@ def _row_goal_means(scores, goal_columns):
     starts = flat[0] + np.concatenate([[0], np.cumsum(sizes)[:-1]])
     view = scores[:, flat[0]:flat[-1] + 1]
     return np.add.reduceat(view, starts - flat[0], axis=1) / sizes
+
+
+def block_totals(survey, rows, block):
+    """Sum and sum of squares of every item over the rows of one term × phase block.
+
+    Parameters
+    ----------
+    survey : Survey
+        The answers; the result is kept in ``survey.block_sums`` (computed once for the goal
+        scores and the item table alike).
+    rows : slice or numpy.ndarray
+        The block's rows of ``survey.scores``.
+    block : int
+        Its label, ``term * k + phase`` (codes of ``survey.codes``).
+
+    Returns
+    -------
+    tuple of numpy.ndarray
+        ``(sum, sum of squares)`` per item, ``nan`` for an item with a missing answer there.
+    """
+    totals = survey.block_sums.get(block)
+    if totals is None:
+        B = survey.scores[rows]
+        totals = survey.block_sums[block] = (B.sum(0), np.einsum("ij,ij->j", B, B))
+    return totals
 
 
 def as_slice(index):
@@ -226,7 +251,6 @@ def goal_scores(survey, *, pooled=True, keep_items=False, item_sums=True):
             ids[loc] = survey.student[rows]
             blocks.append((as_slice(rows), loc))
         complete = present.all(1)
-        whole = [None] * k
         for g, (goal, span) in enumerate(zip(goals, spans)):
             answered_each = ~np.isnan(cube[:, :, g])
             answered = answered_each.all(1)
@@ -235,16 +259,17 @@ def goal_scores(survey, *, pooled=True, keep_items=False, item_sums=True):
             values = cube[:, :, g] if every else cube[keep, :, g]
             sums, squares, items = [], [], []
             for b, (rows, loc) in enumerate(blocks if item_sums or keep_items else []):
-                # rows of X in the order of ``loc``: the sums do not care
-                X = scores[rows][:, span] if every else scores[rows][keep[loc]][:, span]
+                # rows of X in the order of ``loc``: the sums do not care (gathered only
+                # when the block's sums for all items cannot serve)
+                X = None if every and not keep_items else (
+                    scores[rows][:, span] if every else scores[rows][keep[loc]][:, span])
                 if not item_sums:
                     pass
                 elif every:
-                    if whole[b] is None:      # once per block for all items of every goal
-                        B = scores[rows]
-                        whole[b] = (B.sum(0), np.einsum("ij,ij->j", B, B))
-                    sums.append(whole[b][0][span])
-                    squares.append(whole[b][1][span])
+                    # once per block for all items of every goal (and the item table)
+                    total, total_sq = block_totals(survey, rows, t * k + b)
+                    sums.append(total[span])
+                    squares.append(total_sq[span])
                 else:
                     sums.append(X.sum(0))
                     squares.append(np.einsum("ij,ij->j", X, X))
