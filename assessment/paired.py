@@ -112,7 +112,9 @@ def _row_goal_means(scores, goal_columns):
     sizes = np.array([len(cols) for cols in goal_columns])
     starts = flat[0] + np.concatenate([[0], np.cumsum(sizes)[:-1]])
     view = scores[:, flat[0]:flat[-1] + 1]
-    return np.add.reduceat(view, starts - flat[0], axis=1) / sizes
+    means = np.add.reduceat(view, starts - flat[0], axis=1)
+    means /= sizes                                  # in place: no second (rows, goals) array
+    return means
 
 
 def block_totals(survey, rows, block):
@@ -291,15 +293,18 @@ def goal_scores(survey, *, pooled=True, keep_items=False, item_sums=True):
 
 def _pool(per_term, goals, phases):
     """Stack the terms' scores goal by goal (item sums add up)."""
-    pooled = []
+    pooled, stacked = [], {}
     for goal in goals:
         parts = [g for g in per_term if g.goal == goal]
         items = (np.concatenate([g.items for g in parts])
                  if all(g.items is not None for g in parts) else None)
         values = np.asfortranarray(np.concatenate([g.values for g in parts]))
+        # goals that kept every student of each term share the terms' id arrays: stack once
+        key = tuple(id(g.students) for g in parts)
+        if key not in stacked:
+            stacked[key] = np.concatenate([g.students for g in parts])
         pooled.append(GoalScores(
-            POOLED, goal, list(phases), values, items,
-            np.concatenate([g.students for g in parts]),
+            POOLED, goal, list(phases), values, items, stacked[key],
             sum(g.n_incomplete for g in parts), sum(g.n_missing for g in parts),
             (sum(g.item_sums[0] for g in parts), sum(g.item_sums[1] for g in parts))
             if all(g.item_sums is not None for g in parts) else None, [], True))
