@@ -45,17 +45,51 @@ class Panel:
         self.parts = []
 
     def px(self, x):
-        """Page x ``[px]`` of data x (array or float)."""
+        """Page x of data x.
+
+        Parameters
+        ----------
+        x : float or array_like
+            Data coordinates.
+
+        Returns
+        -------
+        numpy.ndarray
+            Page coordinates ``[px]``.
+        """
         lo, hi = self.xlim
         return self.left + (np.asarray(x, dtype=float) - lo) / (hi - lo) * self.width
 
     def py(self, y):
-        """Page y ``[px]`` of data y (array or float); up is up."""
+        """Page y of data y (up is up).
+
+        Parameters
+        ----------
+        y : float or array_like
+            Data coordinates.
+
+        Returns
+        -------
+        numpy.ndarray
+            Page coordinates ``[px]``, growing downwards as SVG's do.
+        """
         lo, hi = self.ylim
         return self.top + (hi - np.asarray(y, dtype=float)) / (hi - lo) * self.height
 
     def points(self, x, y, *, color, radius=3.5, opacity=1.0):
-        """Draw a marker at each ``(x, y)`` (non-finite points are left out)."""
+        """Draw a marker at each ``(x, y)`` (non-finite points are left out).
+
+        Parameters
+        ----------
+        x, y : array_like
+            Data coordinates (broadcast together).
+        color : str
+            Fill colour (SVG colour text).
+        radius : float, optional
+            Marker radius ``[px]``; default 3.5.
+        opacity : float, optional
+            Fill opacity in [0, 1]; default 1.
+        """
         x, y = np.broadcast_arrays(np.asarray(x, float), np.asarray(y, float))
         ok = np.isfinite(x) & np.isfinite(y)
         cx, cy = self.px(x[ok]), self.py(y[ok])
@@ -65,7 +99,19 @@ class Panel:
             for a, b in zip(cx.tolist(), cy.tolist())) + "</g>")
 
     def errorbars(self, x, y, half, *, color, cap=4.0):
-        """Draw ``y ± half`` as vertical bars with caps, and a marker at ``y``."""
+        """Draw ``y ± half`` as vertical bars with caps, and a marker at ``y``.
+
+        Parameters
+        ----------
+        x, y : array_like
+            Data coordinates of the centres.
+        half : array_like
+            Half length of each bar, in data units of y.
+        color : str
+            Colour of bars and markers.
+        cap : float, optional
+            Half width of the caps ``[px]``; default 4.
+        """
         segments = []
         for a, b, h in zip(np.atleast_1d(x), np.atleast_1d(y), np.atleast_1d(half)):
             if not (np.isfinite(b) and np.isfinite(h)):
@@ -80,14 +126,38 @@ class Panel:
         self.points(x, y, color=color)
 
     def hline(self, y, *, color="#000", width=0.8):
-        """Draw a horizontal line across the plot area at data ``y``."""
+        """Draw a horizontal line across the plot area.
+
+        Parameters
+        ----------
+        y : float
+            Data y of the line.
+        color : str, optional
+            Line colour; default black.
+        width : float, optional
+            Line width ``[px]``; default 0.8.
+        """
         yy = _num(float(self.py(y)))
         self.parts.append(f'<path d="M{_num(self.left)},{yy}H{_num(self.left + self.width)}" '
                           f'stroke="{color}" stroke-width="{width:g}"/>')
 
     def axes(self, *, xticks, xlabels, yticks, ylabel, title):
         """Draw the frame, the ticks with their labels (x labels rotated), the y label and the
-        title."""
+        title.
+
+        Parameters
+        ----------
+        xticks : sequence of float
+            Data x of the x ticks.
+        xlabels : sequence of str
+            Their labels.
+        yticks : sequence of float
+            Data y of the y ticks, labelled with their values.
+        ylabel : str
+            Label of the y axis.
+        title : str
+            Title of the panel.
+        """
         esc = html.escape
         b = self.top + self.height
         out = [f'<rect x="{_num(self.left)}" y="{_num(self.top)}" width="{_num(self.width)}" '
@@ -110,7 +180,15 @@ class Panel:
         self.parts[:0] = out
 
     def legend(self, labels, colors):
-        """A legend in the lower right corner of the plot area."""
+        """Draw a legend in the lower right corner of the plot area.
+
+        Parameters
+        ----------
+        labels : sequence of str
+            One entry per series.
+        colors : sequence of str
+            The series' colours, in the same order.
+        """
         esc = html.escape
         x = self.left + self.width - 70
         y = self.top + self.height - 8 - 16 * len(labels)

@@ -87,7 +87,7 @@ class Table:
         Returns
         -------
         numpy.ndarray of uint8 or None
-            A (rows, len(columns)) view of :attr:`digits` when the columns are consecutive
+            A (rows, len(columns)) view of ``digits`` when the columns are consecutive
             answer columns of the fast path, else ``None``.
         """
         if self.digits is None or not columns:
