@@ -11,7 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["GoalScores", "goal_scores", "POOLED", "as_slice"]
+__all__ = ["GoalScores", "goal_scores", "POOLED", "as_slice", "block_totals"]
 
 log = logging.getLogger(__name__)
 
@@ -112,7 +112,34 @@ def _row_goal_means(scores, goal_columns):
     sizes = np.array([len(cols) for cols in goal_columns])
     starts = flat[0] + np.concatenate([[0], np.cumsum(sizes)[:-1]])
     view = scores[:, flat[0]:flat[-1] + 1]
-    return np.add.reduceat(view, starts - flat[0], axis=1) / sizes
+    means = np.add.reduceat(view, starts - flat[0], axis=1)
+    means /= sizes                                  # in place: no second (rows, goals) array
+    return means
+
+
+def block_totals(survey, rows, block):
+    """Sum and sum of squares of every item over the rows of one term × phase block.
+
+    Parameters
+    ----------
+    survey : Survey
+        The answers; the result is kept in ``survey.block_sums`` (computed once for the goal
+        scores and the item table alike).
+    rows : slice or numpy.ndarray
+        The block's rows of ``survey.scores``.
+    block : int
+        Its label, ``term * k + phase`` (codes of ``survey.codes``).
+
+    Returns
+    -------
+    tuple of numpy.ndarray
+        ``(sum, sum of squares)`` per item, ``nan`` for an item with a missing answer there.
+    """
+    totals = survey.block_sums.get(block)
+    if totals is None:
+        B = survey.scores[rows]
+        totals = survey.block_sums[block] = (B.sum(0), np.einsum("ij,ij->j", B, B))
+    return totals
 
 
 def as_slice(index):
@@ -226,7 +253,6 @@ def goal_scores(survey, *, pooled=True, keep_items=False, item_sums=True):
             ids[loc] = survey.student[rows]
             blocks.append((as_slice(rows), loc))
         complete = present.all(1)
-        whole = [None] * k
         for g, (goal, span) in enumerate(zip(goals, spans)):
             answered_each = ~np.isnan(cube[:, :, g])
             answered = answered_each.all(1)
@@ -235,16 +261,17 @@ def goal_scores(survey, *, pooled=True, keep_items=False, item_sums=True):
             values = cube[:, :, g] if every else cube[keep, :, g]
             sums, squares, items = [], [], []
             for b, (rows, loc) in enumerate(blocks if item_sums or keep_items else []):
-                # rows of X in the order of ``loc``: the sums do not care
-                X = scores[rows][:, span] if every else scores[rows][keep[loc]][:, span]
+                # rows of X in the order of ``loc``: the sums do not care (gathered only
+                # when the block's sums for all items cannot serve)
+                X = None if every and not keep_items else (
+                    scores[rows][:, span] if every else scores[rows][keep[loc]][:, span])
                 if not item_sums:
                     pass
                 elif every:
-                    if whole[b] is None:      # once per block for all items of every goal
-                        B = scores[rows]
-                        whole[b] = (B.sum(0), np.einsum("ij,ij->j", B, B))
-                    sums.append(whole[b][0][span])
-                    squares.append(whole[b][1][span])
+                    # once per block for all items of every goal (and the item table)
+                    total, total_sq = block_totals(survey, rows, t * k + b)
+                    sums.append(total[span])
+                    squares.append(total_sq[span])
                 else:
                     sums.append(X.sum(0))
                     squares.append(np.einsum("ij,ij->j", X, X))
@@ -266,15 +293,18 @@ def goal_scores(survey, *, pooled=True, keep_items=False, item_sums=True):
 
 def _pool(per_term, goals, phases):
     """Stack the terms' scores goal by goal (item sums add up)."""
-    pooled = []
+    pooled, stacked = [], {}
     for goal in goals:
         parts = [g for g in per_term if g.goal == goal]
         items = (np.concatenate([g.items for g in parts])
                  if all(g.items is not None for g in parts) else None)
         values = np.asfortranarray(np.concatenate([g.values for g in parts]))
+        # goals that kept every student of each term share the terms' id arrays: stack once
+        key = tuple(id(g.students) for g in parts)
+        if key not in stacked:
+            stacked[key] = np.concatenate([g.students for g in parts])
         pooled.append(GoalScores(
-            POOLED, goal, list(phases), values, items,
-            np.concatenate([g.students for g in parts]),
+            POOLED, goal, list(phases), values, items, stacked[key],
             sum(g.n_incomplete for g in parts), sum(g.n_missing for g in parts),
             (sum(g.item_sums[0] for g in parts), sum(g.item_sums[1] for g in parts))
             if all(g.item_sums is not None for g in parts) else None, [], True))

@@ -73,15 +73,29 @@ def _matrix(Y, name="Y", min_n=2):
 
 
 def _pair(pre, post):
-    """Return ``(pre, post)`` as equal-length 1-D float arrays without ``nan``."""
-    Y = _matrix(np.column_stack([np.ravel(pre), np.ravel(post)]), "pre/post")
-    return Y[:, 0], Y[:, 1]
+    """Return ``(pre, post)`` as equal-length 1-D float arrays without ``nan`` (not copied
+    when they are such arrays already: the columns of a Fortran-ordered (n, k) array)."""
+    x, y = (np.asarray(a, dtype=float).ravel() for a in (pre, post))
+    if x.size != y.size:
+        raise InputError(f"pre and post must have the same length; got {x.size} and {y.size}")
+    if x.size < 2:
+        raise InputError(f"pre/post needs n >= 2 students and k >= 2 phases; got n={x.size}, "
+                         "k=2")
+    if np.isnan(x).any() or np.isnan(y).any():
+        raise InputError("pre/post has missing values: drop incomplete students first")
+    return x, y
 
 
 def _scalar(a):
     """Return a 0-d result as a Python float, arrays unchanged."""
     a = np.asarray(a, dtype=float)
     return float(a) if a.ndim == 0 else a
+
+
+def _abs_max(x, y):
+    """Largest absolute score of two non-empty 1-D arrays, from their extremes (two
+    reductions each, no array of absolute values)."""
+    return max(max(-float(a.min()), float(a.max())) for a in (x, y))
 
 
 def _tiny(n, k, ymax):
@@ -339,7 +353,7 @@ def paired_t(pre, post, *, confidence=0.95):
     mean, sd = d.mean(), d.std(ddof=1)
     se = sd / np.sqrt(n)
     ss_d = np.square(d - mean).sum()
-    tiny = _tiny(n, 2, max(np.abs(x).max(), np.abs(y).max()))
+    tiny = _tiny(n, 2, _abs_max(x, y))
     t = float(_ratio(mean, se, n * mean**2 / 2, ss_d / 2, tiny))
     half = _sp.stdtrit(n - 1, 0.5 + confidence / 2) * se
     return {"n": n, "mean_diff": float(mean), "sd_diff": float(sd), "t": t, "df": n - 1,
@@ -393,15 +407,18 @@ def effect_sizes(pre, post):
     x, y = _pair(pre, post)
     n = x.size
     d = y - x
-    tiny = _tiny(n, 2, max(np.abs(x).max(), np.abs(y).max()))
+    tiny = _tiny(n, 2, _abs_max(x, y))
     mean = d.mean()
     ss_num = n * mean**2 / 2
-    d_z = float(_ratio(mean, d.std(ddof=1), ss_num, np.square(d - mean).sum() / 2, tiny))
-    ss_pre, ss_post = np.square(x - x.mean()).sum(), np.square(y - y.mean()).sum()
+    ss_d = np.square(d - mean).sum()
+    # sqrt(ss_d / (n - 1)) is d.std(ddof=1), the same operations, without a second pass
+    d_z = float(_ratio(mean, np.sqrt(ss_d / (n - 1)), ss_num, ss_d / 2, tiny))
+    mean_x, mean_y = x.mean(), y.mean()
+    ss_pre, ss_post = np.square(x - mean_x).sum(), np.square(y - mean_y).sum()
     sd_av = np.sqrt((ss_pre + ss_post) / (2 * (n - 1)))
-    d_av = float(_ratio(y.mean() - x.mean(), sd_av, ss_num, ss_pre + ss_post, tiny))
+    d_av = float(_ratio(mean_y - mean_x, sd_av, ss_num, ss_pre + ss_post, tiny))
     sd_mean = (np.sqrt(ss_pre) + np.sqrt(ss_post)) / (2 * np.sqrt(n - 1))
-    d_lakens = float(_ratio(y.mean() - x.mean(), sd_mean, ss_num, ss_pre + ss_post, tiny))
+    d_lakens = float(_ratio(mean_y - mean_x, sd_mean, ss_num, ss_pre + ss_post, tiny))
     return {"d_z": d_z, "d_av": d_av, "g_av": d_av * hedges_j(n), "d_av_lakens": d_lakens,
             "sd_av": float(sd_av)}
 
@@ -477,6 +494,30 @@ def _average_ranks(a):
     return average[np.searchsorted(distinct, a)], tie_counts
 
 
+def _signed_rank_sums(d):
+    """T+ and T− of the non-zero differences ``d`` (ranks of |d|, ties averaged), and the size
+    of each group of ties.
+
+    The positive and the negative differences are sorted apart, and each distinct |d| is
+    counted in both by a binary search of the few distinct values (goal-score differences take
+    few), not of every difference. The sums are exact (ranks are multiples of 1/2), so they
+    equal those of :func:`_average_ranks`.
+
+    Examples
+    --------
+    >>> _signed_rank_sums(np.array([0.5, -0.25, -0.5, 1.0]))
+    (np.float64(6.5), np.float64(3.5), array([1, 2, 1]))
+    """
+    up, down = np.sort(d[d > 0]), np.sort(-d[d < 0])
+    distinct = np.union1d(*(a[np.concatenate([[True], a[1:] != a[:-1]])] if a.size else a
+                            for a in (up, down)))
+    counts = [np.searchsorted(a, distinct, "right") - np.searchsorted(a, distinct, "left")
+              for a in (up, down)]
+    tie_counts = counts[0] + counts[1]
+    average = np.cumsum(tie_counts) - (tie_counts - 1) / 2.0
+    return (counts[0] * average).sum(), (counts[1] * average).sum(), tie_counts
+
+
 def wilcoxon(pre, post):
     r"""Wilcoxon signed-rank test of post − pre; zero differences are dropped.
 
@@ -533,13 +574,15 @@ def wilcoxon(pre, post):
     out = {"n_nonzero": int(m), "n_zero": int(d.size - m)}
     if m == 0:
         return {"W": 0.0, "p": 1.0, **out, "method": "none"}
-    ranks, tie_counts = _average_ranks(np.abs(nonzero))
-    t_plus = ranks[nonzero > 0].sum()
-    W = float(min(t_plus, ranks[nonzero < 0].sum()))
     if m <= EXACT_WILCOXON_MAX:
+        ranks, tie_counts = _average_ranks(np.abs(nonzero))
+        t_plus = ranks[nonzero > 0].sum()
+        W = float(min(t_plus, ranks[nonzero < 0].sum()))
         p = min(1.0, 2 * _exact_wilcoxon_cdf(W, ranks))
         method = "exact"
     else:
+        t_plus, t_minus, tie_counts = _signed_rank_sums(nonzero)
+        W = float(min(t_plus, t_minus))
         var = m * (m + 1) * (2 * m + 1) / 24 - (tie_counts**3 - tie_counts).sum() / 48
         z = (t_plus - m * (m + 1) / 4) / np.sqrt(var)
         p = float(2 * _sp.ndtr(-abs(z)))
