@@ -163,6 +163,10 @@ def simulate(profile, controller=TABLE_A1_PID, *, params=None, fidelity="reduced
     if fault is not None:
         plant, profile = _faulted(fault, plant, profile, t_end, method)
     law = _ControlLaw(controller, plant, profile.t_ref)
+    if method == "compiled" and plant.fidelity == "full":
+        from .fastloop_full import simulate_full
+        return simulate_full(plant, law, controller, profile, t_end=t_end, dt_out=dt_out,
+                             load_torque=load_torque, max_step=max_step)
     if method == "compiled":
         from .fastloop import plant_states
         t_s, y_s, stats = plant_states(plant, controller, profile, t_end=t_end, dt_out=dt_out,
