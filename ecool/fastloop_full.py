@@ -449,8 +449,8 @@ def simulate_full(plant, law, controller, profile, *, t_end=None, dt_out=1.0, lo
     from .results import SimulationResult
 
     if type(plant) is not Plant:
-        raise ValueError("fidelity='full' with method='compiled' runs the thesis "
-                         f"configuration only; got {type(plant).__name__}")
+        raise ValueError("fidelity='full' with method='compiled' runs configuration='thesis' "
+                         f"only; got the plant {type(plant).__name__}")
     for name, wanted in (("thermal", "two_node"), ("delay_cells", 0)):
         if getattr(plant, name) != wanted:
             raise ValueError(f"fidelity='full' with method='compiled' runs the two-node plant "
