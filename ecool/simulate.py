@@ -101,8 +101,9 @@ def simulate(profile, controller=TABLE_A1_PID, *, params=None, fidelity="reduced
         Absolute tolerance; default scaled per state (1e-6 K, 1e-9 A, 1e-12 m, 1 Pa, ...).
     method : {'LSODA', 'BDF', 'Radau', 'compiled'}
         ``"compiled"``: the fixed-step compiled loop of ``ecool.fastloop`` (reduced two-node
-        plant, PID or P-only; ``rtol`` and ``atol`` do not apply, its error against this
-        adaptive path is in ``docs/validation.md``). Otherwise the ``solve_ivp`` method. The
+        plant, PID or P-only), or with ``fidelity="full"`` that of ``ecool.fastloop_full``
+        (two-node plant, PID or P-only); ``rtol`` and ``atol`` do not apply, their errors
+        against this adaptive path are in ``docs/validation.md``. Otherwise the ``solve_ivp`` method. The
         default LSODA (ODEPACK) switches between Adams and BDF as
         stiffness comes and goes (the full fidelity is stiff while the fan runs); ``"BDF"``
         and ``"Radau"`` use the plant's Jacobian sparsity. Measured on test 1 at rtol 1e-6:
@@ -115,7 +116,8 @@ def simulate(profile, controller=TABLE_A1_PID, *, params=None, fidelity="reduced
         Work budget: right-hand-side calls allowed over the run.
     max_step : float, optional
         ``method="compiled"`` only: its longest RK4 step [s], in (0, 10]; default
-        ``ecool.fastloop.MAX_STEP``, the step that keeps every Table A.2 test within
+        ``ecool.fastloop.MAX_STEP`` (``ecool.fastloop_full.MAX_STEP`` at full fidelity),
+        the step that keeps every Table A.2 test within
         ``ecool.validation.COMPILED_TOLERANCE_K`` of the reference (``docs/validation.md``).
     fault : Fault, optional
         A thermostat or fan fault of ``ecool.faults`` from its onset on (thesis

@@ -15,13 +15,15 @@ from .controllers import POnly, TABLE_A1_P_ONLY, TABLE_A1_PID, controller_for_te
 from .derivations import HEAT_INPUT_POINTS, TABLE_2_3
 from .engine import heat_input
 from .fastloop import MAX_STEP
+from .fastloop_full import DRIVE_SUBSTEPS, MAX_STEP as FULL_MAX_STEP
 from .parameters import PlantParameters
 from .profiles import engine_test
 from .simulate import simulate
 from .units import rpm_to_rad_s
 
 __all__ = ["Target", "TABLE_2_1", "validation_targets", "format_table", "write_report",
-           "DELAY_CELLS", "p_only_explanation", "compiled_errors", "COMPILED_TOLERANCE_K"]
+           "DELAY_CELLS", "p_only_explanation", "compiled_errors", "compiled_full_errors",
+           "COMPILED_TOLERANCE_K"]
 
 # Table 2.1: test -> (event time [s], engine speed [rpm], |e_Te| [K]).
 TABLE_2_1 = {1: (2323, 1935, 0.25), 2: (2717, 2308, 0.32), 3: (2694, 2143, 0.44),
@@ -144,15 +146,22 @@ def validation_targets(params=None):
                       "-", f"max \\|dT_e\\| = {diff:.3f} K", "0.05 K", diff <= 0.05))
     runs["test1_pid_five_node"] = simulate(engine_test(1), TABLE_A1_PID, params=p,
                                            thermal="five_node")
-    rows = runs["compiled_errors"] = compiled_errors(p)
-    worst = max(rows, key=lambda r: r[2])
-    out.append(Target("compiled loop against the adaptive path, tests 1-10",
-                      "design: simulator core", "-",
-                      f"max \\|dT_e\\| = {1e3 * worst[2]:.1f} mK (test {worst[0]})",
-                      f"{1e3 * COMPILED_TOLERANCE_K:.0f} mK (the matched accuracy of "
-                      "benchmarks/bench_ecool.py)",
-                      worst[2] <= COMPILED_TOLERANCE_K))
-    for key in ("test1_pid", "test1_pid_full", "test1_pid_delay", "test1_pid_five_node"):
+    for key, errors, name, note in (
+            ("compiled_errors", compiled_errors, "compiled loop",
+             "the matched accuracy of benchmarks/bench_ecool.py"),
+            ("compiled_full_errors", compiled_full_errors, "compiled full-fidelity loop",
+             "as the reduced compiled loop; full and reduced differ by 8-58 mK")):
+        rows = runs[key] = errors(p)
+        worst = max(rows, key=lambda r: r[2])
+        out.append(Target(f"{name} against the adaptive path, tests 1-10",
+                          "design: simulator core", "-",
+                          f"max \\|dT_e\\| = {1e3 * worst[2]:.1f} mK (test {worst[0]})",
+                          f"{1e3 * COMPILED_TOLERANCE_K:.0f} mK ({note})",
+                          worst[2] <= COMPILED_TOLERANCE_K))
+    runs["test1_pid_full_compiled"] = simulate(engine_test(1), TABLE_A1_PID, params=p,
+                                               fidelity="full", method="compiled")
+    for key in ("test1_pid", "test1_pid_full", "test1_pid_full_compiled", "test1_pid_delay",
+                "test1_pid_five_node"):
         bal = runs[key].energy_balance()
         out.append(Target(f"energy closes ({key})", "first law", "0",
                           f"{bal['relative']:.1e} of heat in", "1e-6 of heat in",
@@ -183,6 +192,45 @@ def compiled_errors(params=None):
                      float(np.max(np.abs(run["T_e_K"] - ref["T_e_K"]))),
                      float(np.max(np.abs(run["omega_fan_rpm"] - ref["omega_fan_rpm"]))),
                      float(np.max(np.abs(coarse["T_e_K"] - ref["T_e_K"])))))
+    return rows
+
+
+def compiled_full_errors(params=None):
+    """The compiled full-fidelity loop (``ecool.fastloop_full``) against the adaptive path.
+
+    Every Table A.2 test under its Table A.1 controller at full fidelity; the reference is
+    the adaptive path at rtol 1e-9.
+
+    Parameters
+    ----------
+    params : PlantParameters, optional
+
+    Returns
+    -------
+    list of tuple
+        ``(test, controller, max |dT_e| [K], max |d omega_fan| [rpm], max |d phi| [-],
+        energy residual of the compiled run / heat in, the same account on the reference's
+        samples / heat in)``: the account of a compiled run is the trapezoid rule on its
+        samples, whose own error the last column shows.
+    """
+    from .fastloop_full import SampledFullPlant
+    from .results import SimulationResult
+
+    rows = []
+    for test in range(1, 11):
+        prof, ctrl = engine_test(test), controller_for_test(test)
+        ref = simulate(prof, ctrl, params=params, fidelity="full", rtol=1e-9)
+        run = simulate(prof, ctrl, params=params, fidelity="full", method="compiled")
+        traj = ref.trajectory
+        names = list(traj.plant.names) + list(traj.law.state_names)
+        sampled = SimulationResult.from_states(
+            ref.t, np.array([ref.states[n] for n in names]).T, SampledFullPlant(params),
+            traj.law, prof, 0.0, {}, [])
+        rows.append((test, "PID" if test <= 5 else "P-only",
+                     float(np.max(np.abs(run["T_e_K"] - ref["T_e_K"]))),
+                     float(np.max(np.abs(run["omega_fan_rpm"] - ref["omega_fan_rpm"]))),
+                     float(np.max(np.abs(run["phi"] - ref["phi"]))),
+                     run.energy_balance()["relative"], sampled.energy_balance()["relative"]))
     return rows
 
 
@@ -392,6 +440,21 @@ def write_report(path, figures_dir=None, params=None):
         "|---|---|---|---|---|",
         *[f"| {t} | {c} | {1e3 * de:.2f} | {dw:.2f} | {1e3 * dc:.2f} |"
           for t, c, de, dw, dc in runs["compiled_errors"]],
+        "",
+        "**Compiled loop, full fidelity.** `simulate(..., fidelity=\"full\", "
+        "method=\"compiled\")` (`ecool.fastloop_full`: the slow states on the RK4 above, "
+        f"steps of at most {FULL_MAX_STEP:g} s; the fan drive on ROS2, {DRIVE_SUBSTEPS} "
+        "substeps per step, on the voltage extrapolated from each step's start) against the "
+        "adaptive full fidelity at rtol 1e-9. Its energy account is the trapezoid rule on "
+        "the 1 s samples, as for the reduced compiled loop; the last column is the same rule "
+        "on the reference's own samples, the rule's error where the drive moves within a "
+        "second:",
+        "",
+        "| test | controller | max \\|dT_e\\| [mK] | max \\|d omega_fan\\| [rpm] | "
+        "max \\|d phi\\| | energy residual / heat in | same rule on the reference |",
+        "|---|---|---|---|---|---|---|",
+        *[f"| {t} | {c} | {1e3 * de:.2f} | {dw:.2f} | {dp:.1e} | {er:.1e} | {eref:.1e} |"
+          for t, c, de, dw, dp, er, eref in runs["compiled_full_errors"]],
         "",
         "## Figures",
         "",
