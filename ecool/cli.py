@@ -226,8 +226,8 @@ def build_parser():
     sim.add_argument("--configuration", choices=("thesis", "future"), default="thesis",
                      help="engine pump + wax thermostat, or hydraulic pump + electric valve")
     sim.add_argument("--method", default="LSODA",
-                     help="integrator: LSODA (default), BDF, Radau, or compiled (ecool.fastloop: reduced two-node, "
-                          "PID or P-only)")
+                     help="integrator: LSODA (default), BDF, Radau, or compiled (ecool.fastloop, and "
+                          "ecool.fastloop_full at --fidelity full: two-node, PID or P-only)")
     sim.add_argument("--rtol", default="1e-8",
                      help="relative tolerance of the integrator, 1e-12 to 1e-2 (default 1e-8)")
     sim.add_argument("--out", required=True, help="RUN.csv to write")

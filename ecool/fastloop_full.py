@@ -24,11 +24,14 @@ configuration, under a PID or P-only controller:
   on the substeps.
 
 The drive depends on the slow states only through the valve voltage ``u``. Each slow step
-first integrates the drive with ``u`` extrapolated linearly from the step's start (its time
-derivative from the slow derivatives there, clipped to the 0-10 V of the DAC), then the slow
-step reads the fan speed and power at its stage times from those substeps ("fastest first"
-multirate). The voltage the drive saw is then off by the curvature of ``u`` over one step;
-the resulting error against the reference is in ``docs/validation.md``.
+first integrates the drive on a voltage linear in time, from where the last step's voltage
+ended to the controller's raw output extrapolated from this step's start (its rate from the
+slow derivatives there), limited to the 0-10 V of the DAC; then the slow step reads the fan
+speed and power at its stage times from those substeps ("fastest first" multirate). Where
+the output the step ends with is more than ``_U_TOL`` off the extrapolated one (the output
+bends: a profile step, a saturation), drive and slow step are redone once on the line to
+that output. The voltage is continuous in time; the error against the reference is in
+``docs/validation.md``.
 
 Without numba the same functions run as plain Python: the same arithmetic, the same results,
 far slower (as :mod:`ecool.fastloop`).
@@ -67,6 +70,7 @@ OUTPUT_NAMES = ("T_e", "T_r", "T_w", "T_p", "E_in", "E_out", "E_hyd", "I_e", "e_
 _N_OUT = len(OUTPUT_NAMES)
 _GAMMA = 1.0 + 1.0 / math.sqrt(2.0)   # ROS2's gamma: L-stable, order 2
 _INF = math.inf
+_U_TOL = 1e-3   # V: a drive whose voltage ends this far off the step's output is redone
 
 
 # --- the drive: right-hand side, Jacobian solve, one ROS2 step ------------------------------
@@ -272,6 +276,7 @@ def _run(segs, t_out, max_step, n_sub, c, kv, dc, x0, dx, c_kff, c_bff, out):
         j += 1
     total = 0
     drive = 0
+    redone = 0
     for s in range(segs.shape[0]):
         seg = (segs[s, 0], segs[s, 1], segs[s, 2], segs[s, 3], segs[s, 4], segs[s, 5],
                segs[s, 6], segs[s, 7])
@@ -291,13 +296,24 @@ def _run(segs, t_out, max_step, n_sub, c, kv, dc, x0, dx, c_kff, c_bff, out):
             # continuous in time: from where the last step's voltage ended to the voltage
             # extrapolated from this step's start
             target = _raw_output(y, c, k) + h * _raw_rate(d, k)
-            z = _drive_over(z, t_step, h, n_sub, u_end, (target - u_end) / h, k[5], k[6], dc,
-                            x0, dx, c_kff, c_bff, buf)
-            u_end = target
+            z_new = _drive_over(z, t_step, h, n_sub, u_end, (target - u_end) / h, k[5], k[6],
+                                dc, x0, dx, c_kff, c_bff, buf)
             d = _slow_rhs(y, t_step, seg, c, k, buf, t_step, hd, n_sub, om_tab, pw_tab)
-            side = _regime(y, c, k)
             y_new = _rk4_slow(y, d, t_step, h, seg, c, k, buf, t_step, hd, n_sub, om_tab,
                               pw_tab)
+            actual = _raw_output(y_new, c, k)
+            if abs(min(max(actual, k[5]), k[6]) - min(max(target, k[5]), k[6])) > _U_TOL:
+                # the output bent within the step: the drive again, on the voltage the step
+                # ended with, and the slow step again on that drive
+                target = actual
+                z_new = _drive_over(z, t_step, h, n_sub, u_end, (target - u_end) / h, k[5],
+                                    k[6], dc, x0, dx, c_kff, c_bff, buf)
+                d = _slow_rhs(y, t_step, seg, c, k, buf, t_step, hd, n_sub, om_tab, pw_tab)
+                y_new = _rk4_slow(y, d, t_step, h, seg, c, k, buf, t_step, hd, n_sub, om_tab,
+                                  pw_tab)
+                redone += 1
+            z, u_end = z_new, target
+            side = _regime(y, c, k)
             if _regime(y_new, c, k) != side:
                 sub = h / _SUBSTEPS
                 for i in range(_SUBSTEPS):
@@ -316,7 +332,7 @@ def _run(segs, t_out, max_step, n_sub, c, kv, dc, x0, dx, c_kff, c_bff, out):
                 j = _samples_in(j, y, d, y_new, d_new, t_step, h, t_out, buf, t_step, hd,
                                 n_sub, out)
                 y = y_new
-    return total, drive
+    return total, drive + redone * n_sub
 
 
 # --- set-up in Python ------------------------------------------------------------------------

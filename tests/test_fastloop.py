@@ -155,8 +155,6 @@ def test_unclamped_pid_and_manual_reset_follow_the_reference():
 
 def test_simulate_compiled_refuses_what_it_does_not_integrate():
     prof = engine_test(1)
-    with pytest.raises(ValueError, match="got fidelity='full'"):
-        simulate(prof, method="compiled", fidelity="full")
     with pytest.raises(ValueError, match="got delay_cells=4"):
         simulate(prof, method="compiled", delay_cells=4)
     with pytest.raises(ValueError, match="got thermal='five_node'"):
