@@ -81,11 +81,16 @@ _U_TOL = 1e-3   # V: a drive whose voltage ends this far off the step's output i
 # steady map's voltage grid, evaluated by fastloop._fan (a two-table PCHIP, clamped).
 
 @_jit()
+def _valve_flow(x, p_l, dc):
+    """Q_L = C_d w x sqrt((P_s - P_L)/rho), eq. (2.15), the valve shut for x <= 0 [m^3/s]."""
+    return dc[7] * max(x, 0.0) * math.sqrt(max(dc[8] - p_l, 0.0) * dc[9])
+
+
+@_jit()
 def _drive_rhs(z, u, dc, kff, bff):
     """Drive derivatives at voltage ``u`` (eq. 2.10, 2.14, 2.16, 2.17), and the flow Q_L."""
     i, x, v, p_l, w = z[0], z[1], z[2], z[3], z[4]
-    root = math.sqrt(max(dc[8] - p_l, 0.0) * dc[9])
-    q_l = dc[7] * max(x, 0.0) * root                                   # eq. (2.15)
+    q_l = _valve_flow(x, p_l, dc)
     return ((u - i * dc[1]) * dc[0],                                   # eq. (2.10)
             v,
             dc[2] * i * i - (dc[3] + kff * dc[5]) * x - (dc[4] + bff * dc[5]) * v,  # (2.14)
@@ -144,8 +149,7 @@ def _ros2(z, t, h, u0, du, t0, lo, hi, dc, x0, dx, c_kff, c_bff):
     z_new = (z[0] + h * (1.5 * k1[0] + 0.5 * k2[0]), z[1] + h * (1.5 * k1[1] + 0.5 * k2[1]),
              z[2] + h * (1.5 * k1[2] + 0.5 * k2[2]), z[3] + h * (1.5 * k1[3] + 0.5 * k2[3]),
              z[4] + h * (1.5 * k1[4] + 0.5 * k2[4]))
-    _, q_l = _drive_rhs(z_new, u_b, dc, kff_b, bff_b)
-    return z_new, q_l
+    return z_new, _valve_flow(z_new[1], z_new[3], dc)
 
 
 @_jit()
@@ -153,8 +157,7 @@ def _drive_over(z, t, h, n, u0, du, lo, hi, dc, x0, dx, c_kff, c_bff, buf):
     """Integrate the drive over ``[t, t + h]`` in ``n`` ROS2 substeps; ``buf[m]`` gets the
     state, the voltage and the energy (trapezoid of P_L Q_L from ``t``) after substep m."""
     hd = h / n
-    root = math.sqrt(max(dc[8] - z[3], 0.0) * dc[9])
-    power = z[3] * dc[7] * max(z[1], 0.0) * root
+    power = z[3] * _valve_flow(z[1], z[3], dc)
     energy = 0.0
     buf[0, 0], buf[0, 1], buf[0, 2], buf[0, 3], buf[0, 4] = z[0], z[1], z[2], z[3], z[4]
     buf[0, 5], buf[0, 6], buf[0, 7] = min(max(u0, lo), hi), energy, power
