@@ -118,8 +118,8 @@ def _drive_solve(z, a, r, dc, kff, bff):
     if x > 0.0 and gap > 0.0:
         j_pp -= dc[6] * dc[7] * x * 0.5 * dc[9] / root
     j_pw = -dc[6] * dc[11]
-    sech = 1.0 / math.cosh(w * dc[14])
-    j_ww = -(dc[13] * dc[14] * sech * sech + dc[15])
+    th = math.tanh(w * dc[14])      # sech^2 = 1 - tanh^2: no overflow at any speed
+    j_ww = -(dc[13] * dc[14] * (1.0 - th * th) + dc[15])
     r_p = r[3] + a * j_px * s_x
     m11, m12, m21, m22 = 1.0 - a * j_pp, -a * j_pw, -a * dc[12], 1.0 - a * j_ww
     det = m11 * m22 - m12 * m21
