@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 from ecool import fastloop_full
-from ecool.controllers import TABLE_A1_PID, controller_for_test
+from ecool.controllers import PID, TABLE_A1_P_ONLY, TABLE_A1_PID, controller_for_test
 from ecool.engine import heat_input
 from ecool.faults import Fault
 from ecool.hydraulics import flow_force_coefficients, steady_drive
@@ -55,6 +55,22 @@ def test_compiled_full_matches_the_adaptive_reference_on_test_1():
 @pytest.mark.parametrize("test", sorted(set(TABLE_A2) - {1}))
 def test_compiled_full_matches_the_adaptive_reference_on_every_table_a2_test(test):
     _check_against_reference(test)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("seed", [1, 2, 3])
+def test_compiled_full_matches_the_reference_on_random_profiles(seed):
+    # tests/test_fastloop.py's seeded profiles (speed steps and ramps, ram air to 30 m/s),
+    # under P-only, the Table A.1 PID and a PID of about twice its gains; measured 0.81, 0.38
+    # and 0.19 mK. (Seed 9 is ill-conditioned: the reference's own rtol moves it 0.16 K.)
+    from test_fastloop import _random_profile
+
+    prof = _random_profile(seed)
+    ctrl = (TABLE_A1_PID, TABLE_A1_P_ONLY, PID(2.0, 0.03, 0.5))[seed % 3]
+    ref = simulate(prof, ctrl, fidelity="full", rtol=1e-9)
+    run = simulate(prof, ctrl, fidelity="full", method="compiled")
+    assert np.max(np.abs(run["T_e_K"] - ref["T_e_K"])) < COMPILED_TOLERANCE_K
+    assert np.all(np.isfinite(run["omega_fan_rpm"]))
 
 
 def _plant_drive_rates(z, u):
