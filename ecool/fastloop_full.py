@@ -262,7 +262,8 @@ def _raw_rate(d, k):
 @_jit()
 def _run(segs, t_out, max_step, n_sub, c, kv, dc, x0, dx, c_kff, c_bff, out):
     """Integrate one run over the segments; ``out`` gets the samples of ``OUTPUT_NAMES``.
-    Returns the number of slow steps (kink substeps included) and of drive substeps."""
+    Returns the number of slow steps (kink substeps included), of drive substeps and of
+    slow right-hand sides."""
     k = (kv[0], kv[1], kv[2], kv[3] / kv[4], 1.0 / kv[4], kv[5], kv[6], kv[7], kv[8])
     t_inf = c[5]
     y = (t_inf, t_inf, t_inf, t_inf, 0.0, 0.0, 0.0, 0.0, t_inf - c[12])
@@ -280,6 +281,7 @@ def _run(segs, t_out, max_step, n_sub, c, kv, dc, x0, dx, c_kff, c_bff, out):
     total = 0
     drive = 0
     redone = 0
+    calls = 0
     for s in range(segs.shape[0]):
         seg = (segs[s, 0], segs[s, 1], segs[s, 2], segs[s, 3], segs[s, 4], segs[s, 5],
                segs[s, 6], segs[s, 7])
@@ -316,6 +318,7 @@ def _run(segs, t_out, max_step, n_sub, c, kv, dc, x0, dx, c_kff, c_bff, out):
                                   pw_tab)
                 redone += 1
             z, u_end = z_new, target
+            calls += 6            # two at the start, three RK4 stages, one at the end
             side = _regime(y, c, k)
             if _regime(y_new, c, k) != side:
                 sub = h / _SUBSTEPS
@@ -329,13 +332,14 @@ def _run(segs, t_out, max_step, n_sub, c, kv, dc, x0, dx, c_kff, c_bff, out):
                                     hd, n_sub, out)
                     y, d = y_new, d_new
                 total += _SUBSTEPS
+                calls += 4 * _SUBSTEPS
             else:
                 d_new = _slow_rhs(y_new, t_step + h, seg, c, k, buf, t_step, hd, n_sub,
                                   om_tab, pw_tab)
                 j = _samples_in(j, y, d, y_new, d_new, t_step, h, t_out, buf, t_step, hd,
                                 n_sub, out)
                 y = y_new
-    return total, drive + redone * n_sub
+    return total, drive + redone * n_sub, calls + 4 * redone
 
 
 # --- set-up in Python ------------------------------------------------------------------------
@@ -381,8 +385,8 @@ def integrate(profile, controller, *, params=None, t_end=None, dt_out=1.0, load_
     y : numpy.ndarray
         ``(len(t), 16)`` samples of ``OUTPUT_NAMES``: the slow states, the drive states,
         the valve voltage the drive saw [V] and the hydraulic power [W].
-    steps : tuple of int
-        Slow steps (kink substeps included) and drive substeps taken.
+    counts : tuple of int
+        Slow steps (kink substeps included), drive substeps and slow right-hand sides.
 
     Raises
     ------
@@ -392,7 +396,7 @@ def integrate(profile, controller, *, params=None, t_end=None, dt_out=1.0, load_
     Examples
     --------
     >>> from ecool import engine_test, TABLE_A1_PID
-    >>> t, y, steps = integrate(engine_test(1), TABLE_A1_PID)
+    >>> t, y, counts = integrate(engine_test(1), TABLE_A1_PID)
     >>> len(t), bool(y[-1, 0] > 355.0)
     (2889, True)
     """
@@ -400,9 +404,9 @@ def integrate(profile, controller, *, params=None, t_end=None, dt_out=1.0, load_
     p, t_out, segs, c, _, h = _setup(profile, params, t_end, dt_out, load_torque, max_step)
     x0, dx, c_kff, c_bff = _flow_force_tables(p)
     out = np.empty((len(t_out), _N_OUT))
-    steps, drive = _run(segs, t_out, h, DRIVE_SUBSTEPS, c, k, _drive_tuple(p), x0, dx, c_kff,
-                        c_bff, out)
-    return t_out, out, (int(steps), int(drive))
+    counts = _run(segs, t_out, h, DRIVE_SUBSTEPS, c, k, _drive_tuple(p), x0, dx, c_kff, c_bff,
+                  out)
+    return t_out, out, tuple(int(n) for n in counts)
 
 
 class SampledFullPlant(Plant):
@@ -475,15 +479,14 @@ def simulate_full(plant, law, controller, profile, *, t_end=None, dt_out=1.0, lo
             raise ValueError(f"fidelity='full' with method='compiled' runs the two-node plant "
                              f"without transport cells; got {name}={getattr(plant, name)!r}")
     started = time.perf_counter()
-    t, y, steps = integrate(profile, controller, params=plant.params, t_end=t_end,
-                            dt_out=dt_out, load_torque=load_torque,
-                            max_step=MAX_STEP if max_step is None else max_step)
+    t, y, (steps, drive, calls) = integrate(
+        profile, controller, params=plant.params, t_end=t_end, dt_out=dt_out,
+        load_torque=load_torque, max_step=MAX_STEP if max_step is None else max_step)
     wall = time.perf_counter() - started
     sampled = SampledFullPlant(plant.params)
     index = {name: m for m, name in enumerate(OUTPUT_NAMES)}
     layout = tuple(sampled.names) + tuple(controller.state_names)
-    (steps, drive) = steps
-    stats = {"steps": steps, "drive_substeps": drive, "nfev": 5 * steps,
+    stats = {"steps": steps, "drive_substeps": drive, "nfev": calls,
              "njev": 0, "pieces": 0, "mode_switches": 0, "wall_s": wall}
     return SimulationResult.from_states(t, y[:, [index[name] for name in layout]], sampled,
                                         law, profile, load_torque, stats, [])
