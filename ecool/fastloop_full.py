@@ -34,7 +34,7 @@ that output. The voltage is continuous in time; the error against the reference 
 ``docs/validation.md``.
 
 Without numba the same functions run as plain Python: the same arithmetic, the same results,
-far slower (as :mod:`ecool.fastloop`).
+about a hundred times slower (measured: the first 2200 s of test 1 in 1.6 s of CPU).
 
 References
 ----------
