@@ -127,7 +127,7 @@ def prepare(root):
         The tree's description, or None when this machine does not need one.
     """
     from . import isolation
-    from .forkserver import ForkServer
+    from .grade import start_server
     from .labs import load_lab
     if "container" not in isolation.available_tiers():
         return None
@@ -136,9 +136,8 @@ def prepare(root):
     before = os.environ.get("GRADER_TREE")
     os.environ["GRADER_TREE"] = str(root / TREE_FOLDER)      # read by the fork server it starts
     try:
-        server = ForkServer(preload=loaded.preload, python_path=loaded.python_path, tier="container",
-                            hide=list(loaded.hide) + [str(Path(__file__).resolve().parent)])
-        server.close()
+        # the warm statements run too: numba's disk cache is written here, once, by setup.sh
+        start_server(loaded, "container", list(loaded.hide) + [str(Path(__file__).resolve().parent)]).close()
     finally:
         if before is None:
             del os.environ["GRADER_TREE"]

@@ -346,6 +346,14 @@ class Lab:
     manual : list of grader.manual.Manual
         Questions marked by hand (a written answer, a plot): not in ``questions``, not in
         :attr:`max_points`; their marks come from the marker (:mod:`grader.marking`).
+    warm : str
+        Python statements the fork server runs once after its preloads, before any sandbox
+        starts: for example one short call of a numba-compiled function, which compiles it
+        or loads it from numba's disk cache. Every sandbox is a fork of the server and
+        inherits the machine code, so no sandbox compiles (numba takes seconds per process)
+        and none needs the disk cache. They run in a namespace of their own that is dropped
+        afterwards, where every sandbox's memory starts: no hidden case or solution belongs
+        in them.
     """
 
     name: str
@@ -357,6 +365,7 @@ class Lab:
     hide: list = field(default_factory=list)
     seed: object = None
     manual: list = field(default_factory=list)
+    warm: str = ""
 
     def __post_init__(self):
         if not (isinstance(self.name, str) and re.match(r"^[A-Za-z0-9_][A-Za-z0-9_.-]*$", self.name)):
@@ -372,6 +381,13 @@ class Lab:
                 if q.name in seen:
                     raise AuthoringError(f"lab {self.name!r}: duplicate question name {q.name!r}")
                 seen.add(q.name)
+        if not isinstance(self.warm, str):
+            raise AuthoringError(f"lab {self.name!r}: warm must be Python statements in a string; "
+                                 f"got {type(self.warm).__name__}")
+        try:
+            compile(self.warm, f"lab {self.name} warm", "exec")
+        except SyntaxError as exc:
+            raise AuthoringError(f"lab {self.name!r}: warm, line {exc.lineno}: {exc.msg}") from None
 
     @property
     def max_points(self):

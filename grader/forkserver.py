@@ -170,15 +170,31 @@ class ForkServer:
         Folders prepended to the server's ``sys.path``.
     tier : str, optional
         Isolation tier of every sandbox (:mod:`grader.isolation`); None: as before tiers.
-    hide : list of str
-        Paths the container tier's chroot tree leaves out.
+    hide : list of str or None
+        Paths the container tier's chroot tree leaves out. None: not known yet, the
+        constructor returns at once and :meth:`ready` sends them; the server preloads
+        meanwhile (while the grader loads the lab, on another core).
+    warm : str
+        Statements the server runs once after preloading (``Lab.warm``); every sandbox
+        inherits what they compiled.
+
+    Attributes
+    ----------
+    preload_failed : dict
+        Module name -> why its import failed in the server.
+    warm_failed : str or None
+        ``"Type: message"`` of the exception the warm statements raised.
+    needs : dict
+        ``preload``, ``python_path`` (tuples), ``warm`` and ``tier``, as started.
     """
 
-    def __init__(self, *, preload, python_path=(), tier=None, hide=()):
+    def __init__(self, *, preload, python_path=(), tier=None, hide=(), warm=""):
         if os.geteuid() != 0:
             # the sandboxes may run as this very user: keep them out of this process's memory
             from .confine import not_dumpable
             not_dumpable()
+        self.needs = {"preload": tuple(preload), "python_path": tuple(python_path), "warm": warm,
+                      "tier": tier}
         parent_sock, child_sock = socket.socketpair(socket.AF_UNIX, socket.SOCK_STREAM)
         self._lock = threading.Lock()
         self._confdir = tempfile.mkdtemp(prefix="grader-mpl-")
@@ -189,15 +205,41 @@ class ForkServer:
                                             + [os.environ.get("PYTHONPATH", "")]).rstrip(os.pathsep)
         # the container tier's kept tree travels in the config: the server's environment is minimal
         config = json.dumps({"preload": list(preload), "python_path": list(python_path),
-                             "tier": tier, "hide": list(hide), "tree": os.environ.get("GRADER_TREE")})
+                             "tier": tier, "hide": None if hide is None else list(hide),
+                             "tree": os.environ.get("GRADER_TREE"), "warm": warm})
         self.proc = subprocess.Popen(
             [sys.executable, "-m", "grader.forkserver", str(child_sock.fileno()), config],
             pass_fds=(child_sock.fileno(),), env=env, stdin=subprocess.DEVNULL,
             stdout=subprocess.DEVNULL)
         child_sock.close()
         self.sock = parent_sock
+        self.preload_failed, self.warm_failed = {}, None
+        self._hide_pending, self._ready = hide is None, False
+        if hide is not None:
+            self.ready()
+
+    def ready(self, hide=()):
+        """Wait until the server has preloaded and is ready to fork; return the server.
+
+        Parameters
+        ----------
+        hide : list of str
+            The container tier's hidden paths, sent when the server was started without them
+            (ignored otherwise).
+
+        Raises
+        ------
+        SandboxError
+            When the server exits or does not start in time (it is stopped).
+        """
+        if self._ready:
+            return self
         self.sock.settimeout(START_TIMEOUT)
         try:
+            if self._hide_pending:
+                body = json.dumps(list(hide)).encode()
+                self.sock.sendall(len(body).to_bytes(4, "big") + body)
+                self._hide_pending = False
             data = b""
             while not data.endswith(b"\n"):
                 chunk = self.sock.recv(65536)
@@ -207,11 +249,16 @@ class ForkServer:
         except socket.timeout:
             self.close()
             raise SandboxError(f"the fork server did not start within {START_TIMEOUT:.0f} s") from None
+        except OSError as exc:
+            self.close()
+            raise SandboxError(f"the fork server exited while preloading ({exc})") from None
         ready = json.loads(data)
-        self.preload_failed = ready["failed"]
+        self.preload_failed, self.warm_failed = ready["failed"], ready["warm_failed"]
         for name, why in self.preload_failed.items():
             log.warning("preload of %s failed in the sandbox: %s", name, why)
         self.sock.settimeout(None)
+        self._ready = True
+        return self
 
     def spawn(self, *, limits, hide, isolate=True, drop=True):
         """Fork a new sandbox; return its :class:`Sandbox` handle.
@@ -226,6 +273,9 @@ class ForkServer:
         drop : bool
             Drop to ``nobody`` when root.
         """
+        if self._hide_pending:      # a container tree built without the hidden paths: never
+            raise SandboxError("the fork server has not been told what to hide: call ready(hide)")
+        self.ready()
         req_r, req_w = os.pipe()
         resp_r, resp_w = os.pipe()
         ctrl_r, ctrl_w = os.pipe()
@@ -296,6 +346,21 @@ def _recv_exact(sock, n):
     return data
 
 
+def _warm(statements):
+    """Run the lab's warm statements in a namespace of their own; return why they failed, or None.
+
+    They run before any sandbox exists, as the trusted server (a numba function compiled
+    here, or loaded from numba's disk cache, is machine code every fork inherits).
+    """
+    if not statements:
+        return None
+    try:
+        exec(compile(statements, "<lab warm>", "exec"), {"__name__": "__grader_warm__"})
+    except Exception as exc:  # report: the grader refuses to grade with a broken warm-up
+        return f"{type(exc).__name__}: {exc}"[:500]
+    return None
+
+
 def main(argv=None):
     """Entry point of the server process: ``python -m grader.forkserver FD CONFIG``."""
     argv = sys.argv[1:] if argv is None else argv
@@ -312,6 +377,13 @@ def main(argv=None):
             importlib.import_module(name)
         except Exception as exc:  # report, the grading can go on without it
             failed[name] = f"{type(exc).__name__}: {exc}"
+    warm_failed = _warm(config.get("warm"))
+    if config["hide"] is None:          # the grader sends them once it has loaded the lab
+        head = _recv_exact(sock, 4)
+        body = _recv_exact(sock, int.from_bytes(head, "big")) if head else None
+        if body is None:
+            return
+        config["hide"] = json.loads(body)
     from . import isolation, sandbox, worker  # imported before any fork
     worker.cache_stdlib()
     if os.geteuid() == 0:
@@ -321,7 +393,7 @@ def main(argv=None):
     import gc
     gc.collect()
     gc.freeze()
-    sock.sendall((json.dumps({"failed": failed}) + "\n").encode())
+    sock.sendall((json.dumps({"failed": failed, "warm_failed": warm_failed}) + "\n").encode())
     signal.signal(signal.SIGCHLD, signal.SIG_IGN)
     while True:
         try:

@@ -30,12 +30,12 @@ from .errors import AuthoringError, GraderError, LabNotFoundError
 from .exports import atomic_write, dumps, gradebook_csv, gradescope_results, safe_name
 from .feedback import student_markdown
 from .forkserver import ForkServer
-from .labs import load_lab
+from .labs import declared_needs, load_lab
 from .lms import write_lms_files
 from .runner import Settings, grade_submission
 from .submissions import collect
 
-__all__ = ["grade", "GradeReport"]
+__all__ = ["grade", "GradeReport", "start_server"]
 
 log = logging.getLogger(__name__)
 MAX_TIMEOUT = 86400.0
@@ -148,45 +148,65 @@ def grade(lab, submissions, *, out, jobs=1, timeout=20.0, memory_mb=512, budget=
     chosen = isolation.choose(tier) if isolate and drop else None
     if shard is not None:
         shard = shards.check_shard(shard)
+    early = _early_server(lab, labs_dir, Path(out), force, chosen)
     try:
-        loaded = load_lab(lab, labs_dir=labs_dir)
-    except OSError as exc:
-        raise LabNotFoundError(f"{exc.filename or lab}: the lab cannot be read ({exc.strerror})") from None
-    loaded.references = {q.name: FixedCaseReference(q, loaded.references[q.name]) for q in loaded.lab.questions}
-    out = _prepare_out(Path(out).resolve())
-    subs, problems = collect(submissions)
-    subs = shards.select(subs, shard)
-    for line in problems:
-        log.warning("%s", line)
-    for s in subs:
-        if s.problem:
-            log.warning("%s", s.problem)
-    if marks and not loaded.lab.manual:
-        raise GraderError(f"lab {loaded.lab.name!r} has no question marked by hand: --marks does not apply")
-    answers = marking.collect_answers(loaded, subs) if loaded.lab.manual else {}
-    new_marks = marking.read_all_marks(marks, loaded.lab.name, [m.describe() for m in loaded.lab.manual],
-                                       answers) if marks else {}
-    hide = [str(out), str(Path(__file__).resolve().parent)] + sorted({str(Path(p).resolve().parent if Path(p).is_file() else Path(p).resolve())
-                                for p in submissions if Path(p).exists()})
-    settings = Settings(timeout=float(timeout), memory_mb=memory_mb, budget=float(budget),
-                        isolate=isolate, drop=drop, hide=hide)
-    done, todo = {}, []
-    for s in subs:
-        path = out / "results" / f"{safe_name(s.student)}.json"
-        old = None if force else _reusable(path, s, loaded, settings)
-        if old is not None:
-            done[s.student] = old
-        else:
-            todo.append((s, path))
-    if todo:
-        _run(todo, done, loaded, settings, jobs, progress, chosen)
-    results = [done[s.student] for s in subs]
-    combined = marking.apply_marks(loaded.lab, results, answers, new_marks, out, marks) \
-        if loaded.lab.manual else results
-    _write_outputs(combined, loaded, out, gradescope, settings, shard)
-    write_lms_files(combined, loaded.lab, out, lms)
-    write_attempts(submissions, subs, loaded.lab, out)
-    return GradeReport(results, problems, len(todo), len(subs) - len(todo), out, combined)
+        try:
+            loaded = load_lab(lab, labs_dir=labs_dir)
+        except OSError as exc:
+            raise LabNotFoundError(f"{exc.filename or lab}: the lab cannot be read ({exc.strerror})") from None
+        loaded.references = {q.name: FixedCaseReference(q, loaded.references[q.name]) for q in loaded.lab.questions}
+        out = _prepare_out(Path(out).resolve())
+        subs, problems = collect(submissions)
+        subs = shards.select(subs, shard)
+        for line in problems:
+            log.warning("%s", line)
+        for s in subs:
+            if s.problem:
+                log.warning("%s", s.problem)
+        if marks and not loaded.lab.manual:
+            raise GraderError(f"lab {loaded.lab.name!r} has no question marked by hand: --marks does not apply")
+        answers = marking.collect_answers(loaded, subs) if loaded.lab.manual else {}
+        new_marks = marking.read_all_marks(marks, loaded.lab.name, [m.describe() for m in loaded.lab.manual],
+                                           answers) if marks else {}
+        hide = [str(out), str(Path(__file__).resolve().parent)] + sorted({str(Path(p).resolve().parent if Path(p).is_file() else Path(p).resolve())
+                                    for p in submissions if Path(p).exists()})
+        settings = Settings(timeout=float(timeout), memory_mb=memory_mb, budget=float(budget),
+                            isolate=isolate, drop=drop, hide=hide)
+        done, todo = {}, []
+        for s in subs:
+            path = out / "results" / f"{safe_name(s.student)}.json"
+            old = None if force else _reusable(path, s, loaded, settings)
+            if old is not None:
+                done[s.student] = old
+            else:
+                todo.append((s, path))
+        if todo:
+            _run(todo, done, loaded, settings, jobs, progress, chosen, early)
+        results = [done[s.student] for s in subs]
+        combined = marking.apply_marks(loaded.lab, results, answers, new_marks, out, marks) \
+            if loaded.lab.manual else results
+        _write_outputs(combined, loaded, out, gradescope, settings, shard)
+        write_lms_files(combined, loaded.lab, out, lms)
+        write_attempts(submissions, subs, loaded.lab, out)
+        return GradeReport(results, problems, len(todo), len(subs) - len(todo), out, combined)
+    finally:
+        if early is not None:
+            early.close()    # stopped if unused; closing a used one again is harmless
+
+
+def _early_server(lab, labs_dir, out, force, tier):
+    """A fork server started before the lab is loaded, from its declared needs, or None.
+
+    It preloads on one core while this process imports the definition and runs the master
+    on the other. Not started when a rerun may find every result stored (the output folder
+    holds results and ``force`` is off): it would preload for nothing.
+    """
+    needs = declared_needs(lab, labs_dir=labs_dir)
+    if needs is None or (not force and any((out / "results").glob("*.json"))):
+        return None
+    return ForkServer(preload=needs["preload"], python_path=needs["python_path"], tier=tier,
+                      hide=None, warm=needs["warm"])
+
 
 
 def _prepare_out(out):
@@ -205,16 +225,54 @@ def _prepare_out(out):
     return out
 
 
-def _run(todo, done, loaded, settings, jobs, progress, tier=None):
-    server = ForkServer(preload=loaded.preload, python_path=loaded.python_path, tier=tier,
-                        hide=list(loaded.hide) + list(settings.hide))
+def start_server(loaded, tier, hide, early=None):
+    """Start the fork server of ``loaded`` (or finish ``early``'s start): preloads and warm statements, checked.
+
+    Parameters
+    ----------
+    loaded : grader.labs.LoadedLab
+    tier : str or None
+        Isolation tier of its sandboxes.
+    hide : list of str
+        Paths hidden from the sandboxes (the container tier's tree leaves them out).
+    early : ForkServer, optional
+        A server started with ``hide=None`` before the lab was loaded: used when it was
+        started with the loaded lab's needs, else stopped.
+
+    Returns
+    -------
+    ForkServer
+
+    Raises
+    ------
+    AuthoringError
+        When a module of ``Lab(preload=...)`` does not import in the server, or the lab's
+        warm statements raise there (the server is stopped).
+    """
+    if early is not None and early.needs == dict(loaded.server_needs(), tier=tier):
+        server = early.ready(hide)
+    else:
+        if early is not None:
+            early.close()
+        server = ForkServer(preload=loaded.preload, python_path=loaded.python_path, tier=tier,
+                            hide=hide, warm=loaded.warm)
     failed = {m: why for m, why in server.preload_failed.items() if m in loaded.lab.preload}
+    problem = None
     if failed:
-        server.close()
         name, why = next(iter(failed.items()))
-        raise AuthoringError(f"lab {loaded.lab.name!r}: preload module {name!r} does not import in "
-                             f"the sandbox ({str(why)[:200]}): fix it in Lab(preload=...) "
-                             "before grading")
+        problem = (f"preload module {name!r} does not import in the sandbox ({str(why)[:200]}): "
+                   "fix it in Lab(preload=...)")
+    elif server.warm_failed:
+        problem = (f"its warm statements raise in the fork server ({server.warm_failed[:200]}): "
+                   "fix Lab(warm=...)")
+    if problem:
+        server.close()
+        raise AuthoringError(f"lab {loaded.lab.name!r}: {problem} before grading")
+    return server
+
+
+def _run(todo, done, loaded, settings, jobs, progress, tier=None, early=None):
+    server = start_server(loaded, tier, list(loaded.hide) + list(settings.hide), early)
     bar = _progress(len(todo), progress)
     try:
         def work(item):

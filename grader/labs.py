@@ -5,6 +5,7 @@ labs root (``--labs DIR``, else ``$GRADER_LABS``, else ``./labs``). ``01`` or
 ``thermostat`` finds ``labs/01_thermostat``.
 """
 
+import ast
 import contextlib
 import hashlib
 import importlib
@@ -26,7 +27,7 @@ from .figure_check import FigureCheck
 from .figures import figure_reference
 from .notebook import cell_source, code_cells, question_of_cell, read_notebook
 
-__all__ = ["LoadedLab", "find_lab", "load_lab", "source_files", "resolve_dotted", "signature_params",
+__all__ = ["LoadedLab", "find_lab", "load_lab", "declared_needs", "source_files", "resolve_dotted", "signature_params",
            "check_draws", "DEFINITION_FILE"]
 
 log = logging.getLogger(__name__)
@@ -54,6 +55,8 @@ class LoadedLab:
     forbid : dict
         Question name -> sorted tuple of forbidden dotted names.
     preload : tuple of str
+    warm : str
+        The lab's statements run once by the fork server after its preloads (``Lab.warm``).
     python_path : tuple of str
         Absolute folders.
     hide : tuple of str
@@ -70,13 +73,66 @@ class LoadedLab:
     references: dict = field(default_factory=dict)
     forbid: dict = field(default_factory=dict)
     preload: tuple = ()
+    warm: str = ""
     python_path: tuple = ()
     hide: tuple = ()
     definition: object = None
 
+    def server_needs(self):
+        """What its fork server starts with: ``preload``, ``python_path`` and ``warm`` (a dict)."""
+        return {"preload": tuple(self.preload), "python_path": tuple(self.python_path), "warm": self.warm}
+
     def master_namespace(self):
         """Run the master's code cells (trusted, in this process) and return their namespace."""
         return _master_namespace(self.master, self.lab.master)
+
+
+def declared_needs(name, *, labs_dir=None):
+    """Read a lab's fork-server needs from its ``exercises.py`` without running it.
+
+    ``Lab(preload=..., python_path=..., warm=...)`` written as literals (as every lab writes
+    them) are enough to start the fork server while the grader imports the definition and
+    executes the master, the two processes each on a core; :func:`load_lab` gives the
+    authoritative values, and a server started on different ones is not used.
+
+    Parameters
+    ----------
+    name : str
+        The lab, named as for :func:`load_lab`.
+    labs_dir : str or Path, optional
+        Labs root.
+
+    Returns
+    -------
+    dict or None
+        ``preload`` (:data:`~grader.exercise.DEFAULT_PRELOAD` and the lab's modules),
+        ``python_path`` (absolute folders), ``warm``, as :meth:`LoadedLab.server_needs`;
+        None when the lab is not found, does not parse, or states them otherwise.
+    """
+    try:
+        folder = find_lab(name, labs_dir=labs_dir)
+        tree = ast.parse((folder / DEFINITION_FILE).read_bytes())
+    except (LabNotFoundError, OSError, SyntaxError, ValueError):
+        return None
+    calls = [node for node in ast.walk(tree) if isinstance(node, ast.Call)
+             and isinstance(node.func, ast.Name) and node.func.id == "Lab"]
+    if len(calls) != 1:
+        return None
+    given = {}
+    for kw in calls[0].keywords:
+        if kw.arg is None:           # Lab(**options): not read here
+            return None
+        if kw.arg in ("preload", "python_path", "warm"):
+            try:
+                given[kw.arg] = ast.literal_eval(kw.value)
+            except ValueError:
+                return None
+    preload, paths, warm = given.get("preload", []), given.get("python_path", []), given.get("warm", "")
+    if not (isinstance(preload, list) and isinstance(paths, list) and isinstance(warm, str)
+            and all(isinstance(v, str) for v in preload + paths)):
+        return None
+    return {"preload": tuple(dict.fromkeys(list(DEFAULT_PRELOAD) + preload)),
+            "python_path": tuple(str((folder / p).resolve()) for p in paths), "warm": warm}
 
 
 def _labs_root(labs_dir):
@@ -221,7 +277,8 @@ def load_lab(name, *, labs_dir=None):
     salt = str(lab.seed) if lab.seed is not None else digest
     preload = tuple(dict.fromkeys(list(DEFAULT_PRELOAD) + list(lab.preload)))
     loaded = LoadedLab(lab=lab, folder=folder, master=master, version=digest[:16], salt=salt,
-                       preload=preload, python_path=python_path, definition=definition)
+                       preload=preload, warm=lab.warm, python_path=python_path,
+                       definition=definition)
     ns = None
     hide = {str(folder)}
     for q in lab.questions:

@@ -96,8 +96,12 @@ def ref_loop_width(rate, h):
 
 
 def ref_swing(h):
-    """Peak-to-peak T_e [K] of engine test 1 over SWING_WINDOW with play half-width h [K]."""
-    run = simulate(engine_test(1), params=THESIS.replace(hysteresis=h))
+    """Peak-to-peak T_e [K] of engine test 1 over SWING_WINDOW with play half-width h [K].
+
+    The compiled loop, as the handout's simulations: within 3 mK of the adaptive path on
+    every Table A.2 test (docs/validation.md), far inside q6's 0.1 K tolerance.
+    """
+    run = simulate(engine_test(1), params=THESIS.replace(hysteresis=h), method="compiled")
     return float(np.ptp(run["T_e_K"][run.window(*SWING_WINDOW)]))
 
 
@@ -111,6 +115,9 @@ LAB = Lab(
     preload=["ecool", "ecool.thermostat", "ecool.simulate", "ecool.profiles",
              "ecool.parameters", "ecool.plotting", "matplotlib", "matplotlib.pyplot"],
     seed="lab01-wax-play-7c1e",
+    # one short run of the compiled loop: every sandbox inherits its machine code
+    warm="from ecool.profiles import engine_test\nfrom ecool.simulate import simulate\n"
+         "simulate(engine_test(1), t_end=60.0, method='compiled')",
     questions=[
         Question(
             "q1", function="opening", points=2, reference=ref_opening,
@@ -221,7 +228,8 @@ LAB = Lab(
                                                     ("1500.0", "1501.0"), ("1500.0", "1499.0"))],
                 "a window 1 s longer or shorter moves T_e's extremes by far less than the "
                 "0.1 K tolerance"),
-            hint="simulate(engine_test(1), params=PlantParameters().replace(hysteresis=h)), "
+            hint="simulate(engine_test(1), params=PlantParameters().replace(hysteresis=h), "
+                 "method='compiled'), "
                  "keep 900 s <= t <= 1500 s (run.window) and return max - min of "
                  "run['T_e_K'] [K]",
             stub="return the peak-to-peak engine temperature [K] over 900-1500 s of test 1"),
