@@ -24,8 +24,11 @@ Writes ``benchmarks/results/grader.json`` and ``benchmarks/results/grader.md``.
 one plain nbclient execution (the baseline an instructor would pick), then ``--copies`` copies
 graded with ``--jobs`` under each isolation tier, in the same run, and for the labs of
 ``--otter-labs`` ``otter run`` on the same notebook against an otter master holding the lab's
-own cases. The fixed cost (loading the lab, starting the fork server) and the per-submission
-cost are reported separately, in wall and CPU seconds (the machine may be shared). Writes
+own cases. Each batch runs in an interpreter of its own, as ``grader grade`` does (its wall
+time includes starting Python and importing the lab's modules). The fixed cost (loading the
+lab, starting the fork server: measured one after the other in another fresh interpreter)
+and the per-submission cost are reported separately, in wall and CPU seconds (the machine
+may be shared). Writes
 ``benchmarks/results/grader_labs_run.json`` and ``.md`` (``--results-name`` to change;
 ``grader_labs.md`` is the written summary of the runs).
 """
@@ -316,16 +319,25 @@ class CpuMeter:
         forkserver.Sandbox.close, forkserver.ForkServer.close = self._saved
 
 
+def _own_cpu():
+    """CPU seconds of this whole process so far (interpreter start and imports included)."""
+    usage = resource.getrusage(resource.RUSAGE_SELF)
+    return usage.ru_utime + usage.ru_stime
+
+
 def fixed_cost(lab, tier):
-    """Wall and CPU seconds to load the lab and to start its fork server (once per batch)."""
-    from grader.forkserver import ForkServer
+    """Wall and CPU seconds to load the lab and to start its fork server, one after the other.
+
+    Run in a fresh process (:func:`in_fresh_process`), so that loading pays for its imports
+    as a batch's does; the batch itself overlaps the two (the server starts first).
+    """
+    from grader.grade import start_server
     from grader.labs import load_lab
     with CpuMeter() as meter:
         t0, c0 = time.monotonic(), time.process_time()
         loaded = load_lab(str(lab))
         t1, c1 = time.monotonic(), time.process_time()
-        server = ForkServer(preload=loaded.preload, python_path=loaded.python_path, tier=tier,
-                            hide=list(loaded.hide))
+        server = start_server(loaded, tier, list(loaded.hide))
         t2 = time.monotonic()
         server.close()
     return {"load_lab_s": round(t1 - t0, 3), "load_lab_cpu_s": round(c1 - c0, 3),
@@ -333,17 +345,37 @@ def fixed_cost(lab, tier):
 
 
 def grade_tier(lab, subs, out, jobs, tier):
-    """Grade the copies under ``tier``: wall, CPU (parent, sandboxes, fork server), scores."""
+    """Grade the copies under ``tier`` in this (fresh) process: CPU (this process from its start,
+    sandboxes, fork servers), sandboxes, scores."""
     with CpuMeter() as meter:
-        started, cpu0 = time.monotonic(), time.process_time()
         report = grade(str(lab), [str(subs)], out=out, jobs=jobs, force=True, progress=False, tier=tier)
-        wall, parent = time.monotonic() - started, time.process_time() - cpu0
+    parent = _own_cpu()
     per = sorted(r["elapsed_s"] for r in report.results)
-    return {"wall_s": round(wall, 3), "cpu_s": round(parent + meter.sandboxes + meter.servers, 3),
+    return {"cpu_s": round(parent + meter.sandboxes + meter.servers, 3),
             "parent_cpu_s": round(parent, 3), "sandbox_cpu_s": round(meter.sandboxes, 3),
             "sandboxes": meter.count, "fork_server_cpu_s": round(meter.servers, 3),
             "per_submission_median_s": round(statistics.median(per), 3),
             "scores": sorted({r["score"] for r in report.results})}
+
+
+def in_fresh_process(what, lab, tier, subs="", out="", jobs=2):
+    """Run :func:`fixed_cost` (``what="fixed"``) or :func:`grade_tier` (``"batch"``) in a new
+    interpreter, as ``grader grade`` runs; return its numbers with ``process_wall_s``, the wall
+    time from the interpreter's start to its exit."""
+    cmd = [sys.executable, __file__, "--measure", what, str(lab), tier, str(subs), str(out), str(jobs)]
+    started = time.monotonic()
+    done = subprocess.run(cmd, capture_output=True, text=True, env=dict(os.environ, MPLBACKEND="Agg"))
+    wall = time.monotonic() - started
+    if done.returncode != 0:
+        raise RuntimeError(f"{what} of {lab} ({tier}) failed: {done.stderr.strip()[-500:]}")
+    return dict(json.loads(done.stdout.strip().splitlines()[-1]), process_wall_s=round(wall, 3))
+
+
+def _measure(argv):
+    what, lab, tier, subs, out, jobs = argv
+    result = fixed_cost(lab, tier) if what == "fixed" else grade_tier(lab, subs, out, int(jobs), tier)
+    print(json.dumps(result))
+    return 0
 
 
 def bench_lab(lab, copies, jobs, tiers, work, otter_copies):
@@ -357,8 +389,10 @@ def bench_lab(lab, copies, jobs, tiers, work, otter_copies):
     for i in range(copies):
         (subs / f"s{i}.ipynb").write_bytes(notebook.read_bytes())
     for tier in tiers:
-        fixed = fixed_cost(lab, tier)
-        t = grade_tier(lab, subs, work / f"{lab.name}-{tier}", jobs, tier)
+        fixed = in_fresh_process("fixed", lab, tier)
+        t = in_fresh_process("batch", lab, tier, subs, work / f"{lab.name}-{tier}", jobs)
+        t["wall_s"] = t.pop("process_wall_s")
+        fixed["fixed_process_wall_s"] = fixed.pop("process_wall_s")
         fixed_cpu = fixed["load_lab_cpu_s"] + fixed["fork_server_cpu_s"]
         t.update(fixed, ratio_to_plain=round(t["wall_s"] / wall, 2), cpu_ratio_to_plain=round(t["cpu_s"] / cpu, 2),
                  fixed_cpu_s=round(fixed_cpu, 3),
@@ -468,9 +502,10 @@ def _labs_markdown(result, args, tiers):
              f"graded {args.jobs} at a time, per isolation tier, same run; {m['cpus']} CPUs, Python "
              f"{m['python']}, 1-min load average at the end {m['load_average_1min_at_end']} (the machine is "
              f"shared, so CPU seconds are given beside wall seconds). Target: batch wall <= "
-             f"{TARGET_RATIO}x the plain execution's wall. Fixed cost: loading the lab and starting the "
-             "fork server, once per batch; per submission: the rest of the batch's CPU, divided by the "
-             "number of copies.", "",
+             f"{TARGET_RATIO}x the plain execution's wall. Each batch runs in a fresh interpreter, as "
+             "`grader grade` does. Fixed cost: loading the lab and starting the fork server, once per "
+             "batch (measured one after the other in another fresh interpreter; the batch overlaps "
+             "them); per submission: the rest of the batch's CPU, divided by the number of copies.", "",
              "| lab | plain wall [s] | plain CPU [s] | tier | batch wall [s] | wall ratio | target | batch CPU [s] "
              "| CPU ratio | fixed CPU [s] | per submission CPU [s] | per submission wall, median [s] | sandboxes |",
              "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
@@ -499,6 +534,9 @@ def _labs_markdown(result, args, tiers):
 
 
 def main(argv=None):
+    argv = sys.argv[1:] if argv is None else argv
+    if argv[:1] == ["--measure"]:        # one batch or fixed cost, in a process of its own
+        return _measure(argv[1:])
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--labs", action="store_true", help="real lab notebooks against plain nbclient")
     parser.add_argument("--copies", type=int, default=8, help="copies per lab with --labs (default 8)")

@@ -8,8 +8,8 @@ The machine is shared, so every number is CPU time (user + system), not wall tim
 - sandbox phases, read from ``/proc/<pid>/stat`` of the student process and of its
   supervisor: set-up (namespaces, mounts, chroot tree; the supervisor's CPU), the notebook's
   cells, the questions' cases;
-- the fork server's start (its own CPU once preloaded) and the lab's loading, paid once
-  per batch.
+- the fork server's start (its own CPU once preloaded and warmed; its wall from its start,
+  which overlaps the lab's loading, to ready) and the lab's loading, paid once per batch.
 
 Usage::
 
@@ -151,13 +151,21 @@ def profile_lab(lab, tier, copies, work):
         (subs / f"s{i}.ipynb").write_bytes(notebook.read_bytes())
     probe = Probe()
     server_cpu = {}
-    server_init = forkserver.ForkServer.__init__
+    server_init, server_ready = forkserver.ForkServer.__init__, forkserver.ForkServer.ready
 
     def init_(server, **kwargs):
-        t0 = time.monotonic()
+        server.profile_started = time.monotonic()
         server_init(server, **kwargs)
-        server_cpu["wall"] = time.monotonic() - t0
-        server_cpu["cpu"] = proc_cpu(server.proc.pid)
+
+    def ready_(server, *args):
+        # the server starts before the lab is loaded and is ready after: its wall overlaps
+        # the loading, its CPU is its own
+        starting = not server._ready
+        out = server_ready(server, *args)
+        if starting:
+            server_cpu["wall"] = time.monotonic() - server.profile_started
+            server_cpu["cpu"] = proc_cpu(server.proc.pid)
+        return out
 
     undo = probe.install([(runner, "read_notebook", "parent_read"),
                           (runner, "build_cases", "parent_cases"),
@@ -165,7 +173,7 @@ def profile_lab(lab, tier, copies, work):
                           (runner, "_judge_question", "parent_judge")])
     original_write = grade_module.atomic_write
     grade_module.atomic_write = probe_write(probe, original_write)
-    forkserver.ForkServer.__init__ = init_
+    forkserver.ForkServer.__init__, forkserver.ForkServer.ready = init_, ready_
     load_cpu = {}
     original_load = grade_module.load_lab
 
@@ -185,7 +193,7 @@ def profile_lab(lab, tier, copies, work):
     finally:
         undo()
         grade_module.atomic_write = original_write
-        forkserver.ForkServer.__init__ = server_init
+        forkserver.ForkServer.__init__, forkserver.ForkServer.ready = server_init, server_ready
         grade_module.load_lab = original_load
     keys = sorted({k for r in probe.rows for k in r})
     steady = probe.rows[1:] or probe.rows
