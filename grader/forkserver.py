@@ -378,17 +378,17 @@ def main(argv=None):
         except Exception as exc:  # report, the grading can go on without it
             failed[name] = f"{type(exc).__name__}: {exc}"
     warm_failed = _warm(config.get("warm"))
+    from . import isolation, sandbox, worker  # imported before any fork
+    worker.cache_stdlib()
+    if os.geteuid() == 0:
+        sandbox.scan_shared_folders()
+        sandbox.allow_list()      # computed once here, inherited by every sandbox
     if config["hide"] is None:          # the grader sends them once it has loaded the lab
         head = _recv_exact(sock, 4)
         body = _recv_exact(sock, int.from_bytes(head, "big")) if head else None
         if body is None:
             return
         config["hide"] = json.loads(body)
-    from . import isolation, sandbox, worker  # imported before any fork
-    worker.cache_stdlib()
-    if os.geteuid() == 0:
-        sandbox.scan_shared_folders()
-        sandbox.allow_list()      # computed once here, inherited by every sandbox
     isolation.prepare_server(config)
     import gc
     gc.collect()
