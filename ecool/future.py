@@ -14,7 +14,6 @@ affinity law ``P = P_max (m / m_max)^3`` and is added to the fan's in the energy
 
 from dataclasses import dataclass, field
 
-import control
 import numpy as np
 from scipy.optimize import brentq
 
@@ -145,6 +144,7 @@ def design_model(profile, p=None, future=None):
                          / (2 * dx) for e in np.eye(2)])
     b = np.column_stack([(_rates(x0, u0 + d * e, omega_e, p) - _rates(x0, u0 - d * e, omega_e, p))
                          / (2 * d) for d, e in zip(du, np.eye(3))])
+    import control      # python-control costs about a second to import: only a design needs it
     return control.ss(a, b, np.eye(2), np.zeros((2, 3))), x0, u0
 
 
@@ -193,6 +193,7 @@ def lqr_future_controller(profile, p=None, future=None, q=(1.0, 0.0), r=(1.0, 10
     p = p or PlantParameters()
     f = future or FutureParameters()
     sys, x0, u0 = design_model(profile, p, f)
+    import control      # loaded by design_model; named here for the call
     k, _, _ = control.lqr(sys.A, sys.B, np.diag(q) + 1e-9 * np.eye(2), np.diag(r))
     return MultiFeedback(np.asarray(k), x0, u0, np.array([p.V_min, 0.0, 0.0]),
                          np.array([p.V_max, 1.0, f.m_pump_max]))

@@ -16,7 +16,6 @@ References
 
 from dataclasses import dataclass
 
-import control
 import numpy as np
 from scipy.optimize import brentq
 
@@ -99,6 +98,7 @@ def linearize(op, p=None, step=(1e-3, 1e-4)):
                          for e in np.eye(2)])
     b = ((_thermal_rhs(x0, op.v_f + du, op.omega_e, p)
           - _thermal_rhs(x0, op.v_f - du, op.omega_e, p)) / (2 * du)).reshape(2, 1)
+    import control      # python-control costs about a second to import: only a design needs it
     return control.ss(a, b, [[1.0, 0.0]], [[0.0]])
 
 
@@ -147,5 +147,6 @@ def lqr_controller(profile, p=None, q=(1.0, 0.1), r=1.0):
     p = p or PlantParameters()
     op = operating_point(float(np.max(profile.omega_e)), profile.t_ref, p)
     sys = linearize(op, p)
+    import control      # loaded by linearize; named here for the call
     k, _, _ = control.lqr(sys.A, sys.B, np.diag(q), np.array([[r]]))
     return StateFeedback(tuple(float(v) for v in np.asarray(k).ravel()), op, p.V_min, p.V_max)
