@@ -83,15 +83,20 @@ _NOT_IN_FAN_MAP = ("C_e", "C_r", "c_pc", "c_pa", "eps_fan", "rho_a", "rho_c", "A
                    "tau_play", "q_in_0", "q_in_1", "load_heat_ratio", "k_coolant", "k_fan_air")
 
 
-def _jit(parallel=False):
-    """numba's ``njit`` cached to disk, or the function itself without numba."""
+def _jit(parallel=False, inline=False):
+    """numba's ``njit`` cached to disk, or the function itself without numba.
+
+    ``inline``: numba inlines the function into its callers (in numba's IR), so that LLVM
+    optimises the step as one function and keeps the state tuples in registers; called
+    across functions, a step took twice as long."""
     def wrap(fn):
         if numba is None:
             return fn
+        opts = {"parallel": parallel, "inline": "always" if inline else "never"}
         try:
-            return numba.njit(cache=True, parallel=parallel)(fn)
+            return numba.njit(cache=True, **opts)(fn)
         except RuntimeError:    # no writable cache folder (read-only install, no home)
-            return numba.njit(parallel=parallel)(fn)
+            return numba.njit(**opts)(fn)
     return wrap
 
 
@@ -110,7 +115,7 @@ _prange = numba.prange if numba is not None else range
 # Segment rows: (t0, t1, Q_in(t0), dQ_in/dt, m_c(t0), dm_c/dt, V(t0), dV/dt).
 # Fan tables: uniform voltage grid x0 + j dx, PCHIP coefficients.
 
-@_jit()
+@_jit(inline=True)
 def _fan(u, x0, dx, c_omega, c_power):
     """Fan speed [rad/s] and hydraulic power [W] at ``u``: the PCHIP pieces of the steady map,
     clamped to the grid as ``MonotoneCubic`` is."""
@@ -128,7 +133,7 @@ def _fan(u, x0, dx, c_omega, c_power):
     return omega, power
 
 
-@_jit()
+@_jit(inline=True)
 def _output(y, c, k):
     """Controller output [V] and the integrator rate (clamped) at state ``y``."""
     e = y[0] - c[12]
@@ -141,7 +146,7 @@ def _output(y, c, k):
     return u, (0.0 if held else e)
 
 
-@_jit()
+@_jit(inline=True)
 def _rhs(y, q_in, m_c, v, c, k, x0, dx, c_omega, c_power):
     """Closed-loop derivatives, eq. (2.1)-(2.3), A.1, the play, the PID (module docstring)."""
     t_e, t_r, t_w, t_p = y[0], y[1], y[2], y[3]
@@ -165,7 +170,7 @@ def _rhs(y, q_in, m_c, v, c, k, x0, dx, c_omega, c_power):
             rate_i, (t_e - c[12] - y[8]) * k[4])
 
 
-@_jit()
+@_jit(inline=True)
 def _axpy(y, a, d):
     """``y + a d`` on the 9-state tuple."""
     return (y[0] + a * d[0], y[1] + a * d[1], y[2] + a * d[2], y[3] + a * d[3],
@@ -173,7 +178,7 @@ def _axpy(y, a, d):
             y[8] + a * d[8])
 
 
-@_jit()
+@_jit(inline=True)
 def _rk4(y, d1, t, h, seg, c, k, x0, dx, c_omega, c_power):
     """One classical Runge-Kutta step of length ``h`` from ``t``; returns the new state.
 
@@ -191,7 +196,7 @@ def _rk4(y, d1, t, h, seg, c, k, x0, dx, c_omega, c_power):
     return _axpy(y, h / 6.0, d4)
 
 
-@_jit()
+@_jit(inline=True)
 def _rhs_at(y, t, seg, c, k, x0, dx, c_omega, c_power):
     """``_rhs`` at time ``t`` of segment ``seg``."""
     f = t - seg[0]
@@ -199,7 +204,7 @@ def _rhs_at(y, t, seg, c, k, x0, dx, c_omega, c_power):
                 dx, c_omega, c_power)
 
 
-@_jit()
+@_jit(inline=True)
 def _hermite(ya, da, yb, db, h, s):
     """Cubic Hermite interpolant of a step at ``t_a + s h`` (``0 <= s <= 1``) from the end
     states and derivatives: fourth-order accurate, as the RK4 step is."""
@@ -218,7 +223,7 @@ def _hermite(ya, da, yb, db, h, s):
             h00 * ya[8] + h10 * da[8] + h01 * yb[8] + h11 * db[8])
 
 
-@_jit()
+@_jit(inline=True)
 def _sample(j, y, t_out, c, k, x0, dx, c_omega, c_power, window, out, acc):
     """Record sample ``j`` (state ``y`` at ``t_out[j]``): the output row, if stored, and the
     window accumulators ``acc`` = (sum |e|, peak |e|, count, E_hyd at t0, its time, E_hyd at
@@ -241,7 +246,7 @@ def _sample(j, y, t_out, c, k, x0, dx, c_omega, c_power, window, out, acc):
         out[j, 10], out[j, 11] = _fan(u, x0, dx, c_omega, c_power)
 
 
-@_jit()
+@_jit(inline=True)
 def _samples_in_step(j, ya, da, yb, db, t_a, h, t_out, c, k, x0, dx, c_omega, c_power, window,
                      out, acc):
     """Record the samples in ``(t_a, t_a + h]``; returns the next sample index."""
@@ -257,7 +262,7 @@ def _samples_in_step(j, ya, da, yb, db, t_a, h, t_out, c, k, x0, dx, c_omega, c_
     return j
 
 
-@_jit()
+@_jit(inline=True)
 def _regime(y, c, k):
     """Which side of every kink the state is on: thermostat corners (eq. 2.3), the play's
     dead zone, the output limits and, when saturated, the sign of the error (the clamp)."""
@@ -351,13 +356,20 @@ def _run_many(segs, t_out, max_step, c, ks, x0, dx, c_omega, c_power, window, me
 
 # --- set-up in Python ------------------------------------------------------------------------
 
+_THESIS = PlantParameters()
+_FAN_FIELDS = tuple(f.name for f in dataclasses.fields(PlantParameters)
+                    if f.name not in _NOT_IN_FAN_MAP)
+
+
 def _fan_key(p):
-    return dataclasses.replace(p, **{f: getattr(PlantParameters, f) for f in _NOT_IN_FAN_MAP})
+    # the values the map reads: a tuple, cheap to build and to hash (a slider's update
+    # builds it once; replacing fields of the dataclass validates every one of them)
+    return tuple(getattr(p, f) for f in _FAN_FIELDS)
 
 
 @lru_cache(maxsize=8)
-def _tables_for(p):
-    table = steady_drive_map(p)
+def _tables_for(key):
+    table = steady_drive_map(_THESIS.replace(**dict(zip(_FAN_FIELDS, key))))
     v = table["v_f"]
     steps = np.diff(v)
     if not np.allclose(steps, steps[0], rtol=1e-9, atol=0.0):
@@ -389,8 +401,7 @@ def fan_tables(params=None):
         ``(n, 4)`` cubic coefficients (highest power first) of ``omega_fan`` [rad/s] and of
         ``P_L Q_L`` [W] on each interval.
     """
-    p = params or PlantParameters()
-    return _tables_for(_fan_key(p))
+    return _tables_for(_fan_key(params or _THESIS))
 
 
 def _plant_tuple(p, t_ref):
@@ -483,7 +494,7 @@ def sample_times(profile, t_end=None, dt_out=1.0):
 
 
 def _setup(profile, params, t_end, dt_out, load_torque, max_step):
-    p = params or PlantParameters()
+    p = params or _THESIS
     t_out = sample_times(profile, t_end, dt_out)
     t_end = float(profile.t_end if t_end is None else t_end)
     segs = _segments(profile, t_end, p, load_torque)
