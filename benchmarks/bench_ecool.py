@@ -27,6 +27,7 @@ and ``.md``.
 """
 
 import json
+import math
 import os
 import subprocess
 import sys
@@ -314,6 +315,20 @@ def jit_times():
     return out
 
 
+def run_queue_wait():
+    """Seconds the threads of this process have spent runnable but waiting for a core
+    (Linux ``/proc/self/task/*/schedstat``, second field), or None elsewhere: what a loaded
+    machine adds to the wall time beyond CPU / workers."""
+    total = 0
+    try:
+        for tid in os.listdir("/proc/self/task"):
+            with open(f"/proc/self/task/{tid}/schedstat") as fh:
+                total += int(fh.read().split()[1])
+    except (OSError, IndexError, ValueError):
+        return None
+    return total / 1e9
+
+
 def compiled_section(out_dir=os.path.join(HERE, "results")):
     """The compiled loop against the lean LSODA script and python-control (CPU time)."""
     os.makedirs(out_dir, exist_ok=True)
@@ -352,27 +367,31 @@ def compiled_section(out_dir=os.path.join(HERE, "results")):
     sweep(prof, gains[:4], window=(2003.0, 2545.0))                 # warm-up (parallel kernel)
     sweeps = []
     for workers in (1, 2):
-        best_wall, best_c = float("inf"), float("inf")
+        best = None
         for _ in range(REPEATS):
-            w0, c0 = time.perf_counter(), time.process_time()
+            w0, c0, q0 = time.perf_counter(), time.process_time(), run_queue_wait()
             sweep(prof, gains, window=(2003.0, 2545.0), workers=workers)
-            best_wall = min(best_wall, time.perf_counter() - w0)
-            best_c = min(best_c, time.process_time() - c0)
-        sweeps.append({"runs": len(gains), "workers": workers, "wall_s": best_wall,
-                       "cpu_s": best_c})
+            wall, cpu = time.perf_counter() - w0, time.process_time() - c0
+            wait = None if q0 is None else run_queue_wait() - q0
+            if best is None or wall < best[0]:
+                best = (wall, cpu, wait)
+        sweeps.append({"runs": len(gains), "workers": workers, "wall_s": best[0],
+                       "cpu_s": best[1], "run_queue_wait_s": best[2]})
     result["sweep"] = sweeps
     explorer = Explorer()
     changes = [{"kp": kp} for kp in np.linspace(0.6, 0.8, 10)] + [{"ki": 0.009}, {"kd": 0.3},
                                                                  {"hysteresis": 1.2}]
     spent = []
     for change in changes:
-        w0, c0 = time.perf_counter(), time.process_time()
+        w0, c0, q0 = time.perf_counter(), time.process_time(), run_queue_wait()
         explorer.update(**change)
         explorer.png()
-        spent.append((time.perf_counter() - w0, time.process_time() - c0))
+        spent.append((time.perf_counter() - w0, time.process_time() - c0,
+                      math.nan if q0 is None else run_queue_wait() - q0))
     result["widget"] = {"changes": len(changes),
-                        "median_wall_s": float(np.median([w for w, _ in spent])),
-                        "median_cpu_s": float(np.median([c for _, c in spent]))}
+                        "median_wall_s": float(np.median([s[0] for s in spent])),
+                        "median_cpu_s": float(np.median([s[1] for s in spent])),
+                        "median_run_queue_wait_s": float(np.median([s[2] for s in spent]))}
     result["load_average_after"] = os.getloadavg()
     with open(os.path.join(out_dir, "ecool_compiled.json"), "w") as fh:
         json.dump(result, fh, indent=2)
@@ -410,14 +429,22 @@ def write_compiled_markdown(result, out_dir):
               f"{jit['cold_cache']['first_call_s']:.2f} s with an empty cache, "
               f"{jit['warm_cache']['first_call_s']:.2f} s with the on-disk cache "
               f"(import of ecool.fastloop {jit['warm_cache']['import_s']:.2f} s).", "",
-              "| sweep: PID gain triples on test 1 | workers | wall [s] | CPU [s] |",
-              "|---|---|---|---|"]
+              "| sweep: PID gain triples on test 1 | workers | wall [s] | CPU [s] | "
+              "waiting for a core [s] (all threads) |",
+              "|---|---|---|---|---|"]
     for s in result["sweep"]:
-        lines.append(f"| {s['runs']} | {s['workers']} | {s['wall_s']:.3f} | {s['cpu_s']:.3f} |")
+        wait = "-" if s.get("run_queue_wait_s") is None else f"{s['run_queue_wait_s']:.3f}"
+        lines.append(f"| {s['runs']} | {s['workers']} | {s['wall_s']:.3f} | {s['cpu_s']:.3f} | "
+                     f"{wait} |")
+    lines += ["", "The sweep runs in threads of this process (numba's parallel loop), with no "
+              "process start, pickling or JIT in workers; its wall time is its CPU time over "
+              "the workers plus the time its threads wait for a core on the shared machine "
+              "(the last column, from the kernel's scheduler statistics)."]
     wid = result["widget"]
     lines += ["", f"Slider change (ecool.widgets.Explorer: re-simulate test 1, redraw, encode the "
               f"PNG the widget shows), median of {wid['changes']} changes: "
-              f"{1e3 * wid['median_cpu_s']:.1f} ms CPU, {1e3 * wid['median_wall_s']:.1f} ms wall."]
+              f"{1e3 * wid['median_cpu_s']:.1f} ms CPU, {1e3 * wid['median_wall_s']:.1f} ms wall, "
+              f"of which {1e3 * wid['median_run_queue_wait_s']:.1f} ms waiting for a core."]
     lines += ["", f"Load average at the end: {result['load_average_after'][0]:.1f}; wall "
               "times on a loaded machine exceed CPU / workers."]
     with open(os.path.join(out_dir, "ecool_compiled.md"), "w") as fh:
