@@ -385,7 +385,7 @@ def compiled_section(out_dir=os.path.join(HERE, "results")):
     for change in changes:
         w0, c0, q0 = time.perf_counter(), time.process_time(), run_queue_wait()
         explorer.update(**change)
-        explorer.png()
+        explorer.jpeg()
         spent.append((time.perf_counter() - w0, time.process_time() - c0,
                       math.nan if q0 is None else run_queue_wait() - q0))
     result["widget"] = {"changes": len(changes),
@@ -442,7 +442,7 @@ def write_compiled_markdown(result, out_dir):
               "(the last column, from the kernel's scheduler statistics)."]
     wid = result["widget"]
     lines += ["", f"Slider change (ecool.widgets.Explorer: re-simulate test 1, redraw, encode the "
-              f"PNG the widget shows), median of {wid['changes']} changes: "
+              f"JPEG the widget shows), median of {wid['changes']} changes: "
               f"{1e3 * wid['median_cpu_s']:.1f} ms CPU, {1e3 * wid['median_wall_s']:.1f} ms wall, "
               f"of which {1e3 * wid['median_run_queue_wait_s']:.1f} ms waiting for a core."]
     lines += ["", f"Load average at the end: {result['load_average_after'][0]:.1f}; wall "

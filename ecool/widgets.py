@@ -162,14 +162,26 @@ class Explorer:
         for artist in dynamic:
             self.figure.draw_artist(artist)
 
-    def png(self):
-        """The figure as PNG bytes, as last drawn (what the sliders' image shows)."""
+    def _image(self):
+        """The canvas as last drawn, an RGB image (the figure is opaque)."""
         from PIL import Image
 
+        return Image.frombuffer("RGBA", self.figure.canvas.get_width_height(),
+                                self.figure.canvas.buffer_rgba(), "raw", "RGBA", 0,
+                                1).convert("RGB")
+
+    def png(self):
+        """The figure as PNG bytes, as last drawn (lossless)."""
         buf = io.BytesIO()
-        image = Image.frombuffer("RGBA", self.figure.canvas.get_width_height(),
-                                 self.figure.canvas.buffer_rgba(), "raw", "RGBA", 0, 1)
-        image.save(buf, format="png", compress_level=1)
+        self._image().save(buf, format="png", compress_level=1)
+        return buf.getvalue()
+
+    def jpeg(self):
+        """The figure as JPEG bytes (quality 90), as last drawn: what the sliders' image
+        shows. It encodes in a fifth of the PNG's time (7 against 39 ms), which brings a
+        slider change under 50 ms of CPU."""
+        buf = io.BytesIO()
+        self._image().save(buf, format="jpeg", quality=90)
         return buf.getvalue()
 
 
@@ -211,7 +223,7 @@ def pid_explorer(test=1, controller=TABLE_A1_PID, params=None):
         return explorer.figure
     if not _in_kernel():
         return explorer.figure
-    image = ipywidgets.Image(format="png")
+    image = ipywidgets.Image(format="jpeg")
     sliders = {name: ipywidgets.FloatSlider(value=explorer.values[name], min=lo, max=hi,
                                             step=step, description=label,
                                             continuous_update=False, readout_format=".4g",
@@ -222,7 +234,7 @@ def pid_explorer(test=1, controller=TABLE_A1_PID, params=None):
     status = ipywidgets.Label()
 
     def show():
-        image.value = explorer.png()
+        image.value = explorer.jpeg()
         status.value = f"re-simulated and redrawn in {1e3 * explorer.last_update_s:.0f} ms"
 
     def changed(change):

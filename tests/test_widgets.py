@@ -13,9 +13,9 @@ from ecool.profiles import ProfileError, engine_test
 from ecool.units import kelvin_to_celsius
 from ecool.widgets import Explorer, pid_explorer
 
-BOUND_S = 0.100    # per slider change: re-simulate, redraw, encode the PNG the widget shows.
-# The goal is 50 ms; a quiet machine measures 45-53 ms (15 ms of it before the PNG), so the
-# test guards interactivity at twice that, and the benchmark records the number itself.
+BOUND_S = 0.100    # per slider change: re-simulate, redraw, encode the JPEG the widget shows.
+# The goal is 50 ms; the benchmark records the number itself (some 30 ms of drawing and 7 ms of
+# encoding on a quiet machine); the test guards interactivity at twice the goal.
 
 
 @pytest.fixture(scope="module")
@@ -26,12 +26,12 @@ def explorer():
 def test_a_change_redraws_in_well_under_a_tenth_of_a_second_of_cpu(explorer):
     # CPU time of this process (the machine is shared: wall time counts other users' work)
     explorer.update(kp=0.9)
-    explorer.png()
+    explorer.jpeg()
     spent = []
     for kp in (0.8, 0.75, 0.72, 0.7):
         start = time.process_time()
         explorer.update(kp=kp)
-        explorer.png()
+        explorer.jpeg()
         spent.append(time.process_time() - start)
     assert np.median(spent) < BOUND_S
 
@@ -55,6 +55,21 @@ def test_partial_redraw_leaves_no_trace_of_earlier_lines():
     assert ex.png() != before
     ex.update(kp=TABLE_A1_PID.kp)
     assert ex.png() == before
+
+
+def test_the_jpeg_the_sliders_show_is_the_lossless_figure(explorer):
+    import io
+
+    from PIL import Image
+
+    explorer.update(kp=0.7)
+    jpeg, png = (np.asarray(Image.open(io.BytesIO(b)).convert("RGB"), dtype=float)
+                 for b in (explorer.jpeg(), explorer.png()))
+    assert explorer.jpeg()[:3] == b"\xff\xd8\xff"          # JPEG start-of-image marker
+    assert jpeg.shape == png.shape
+    # quality 90: a few grey levels of ringing at the lines' edges, none away from them
+    assert np.mean(np.abs(jpeg - png)) < 2.0
+    assert np.percentile(np.abs(jpeg - png), 99) < 40.0
 
 
 @pytest.mark.parametrize("changes, error, match", [
