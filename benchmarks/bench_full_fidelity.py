@@ -15,7 +15,6 @@ import os
 import subprocess
 import sys
 import tempfile
-import time
 
 import numpy as np
 
@@ -24,20 +23,12 @@ from ecool.controllers import TABLE_A1_PID
 from ecool.profiles import engine_test
 from ecool.simulate import simulate
 
+from bench_ecool import best_cpu     # benchmarks/ is the script's folder, first on sys.path
+
 T_END = 3000.0
 REPEATS = 5
 GOAL = 10.0
 HERE = os.path.dirname(os.path.abspath(__file__))
-
-
-def best_cpu(fn, repeats=REPEATS):
-    """Least CPU time of ``repeats`` calls and the last result."""
-    best, out = float("inf"), None
-    for _ in range(repeats):
-        t0 = time.process_time()
-        out = fn()
-        best = min(best, time.process_time() - t0)
-    return best, out
 
 
 def jit_times():
@@ -81,7 +72,7 @@ def main(out_dir=os.path.join(HERE, "results")):
                           ("ecool.simulate(fidelity='full', method='compiled') (result "
                            "signals included)", {"method": "compiled"})):
         cpu, run = best_cpu(lambda: simulate(prof, TABLE_A1_PID, fidelity="full", t_end=T_END,
-                                             **kwargs))
+                                             **kwargs), REPEATS)
         rows.append({"method": label, "cpu_s": cpu, **_errors(run, ref)})
     cpu, _ = best_cpu(lambda: fastloop_full.integrate(prof, TABLE_A1_PID, t_end=T_END), 20)
     rows.append({"method": "ecool.fastloop_full.integrate (the loop alone)", "cpu_s": cpu})

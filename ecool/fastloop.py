@@ -88,7 +88,10 @@ def _jit(parallel=False, inline=False):
 
     ``inline``: numba inlines the function into its callers (in numba's IR), so that LLVM
     optimises the step as one function and keeps the state tuples in registers; called
-    across functions, a step took twice as long."""
+    across functions, a step took twice as long. Only the step itself (``_rk4`` and what it
+    calls) is inlined: inlining the sampling and kink helpers too took test 1 from 0.93 to
+    0.75 ms but the first compile in a fresh environment from 23 to 40 s of CPU, which a
+    student pays at the first compiled simulation (none inlined: 9 s, 2.1 ms)."""
     def wrap(fn):
         if numba is None:
             return fn
@@ -196,7 +199,7 @@ def _rk4(y, d1, t, h, seg, c, k, x0, dx, c_omega, c_power):
     return _axpy(y, h / 6.0, d4)
 
 
-@_jit(inline=True)
+@_jit()
 def _rhs_at(y, t, seg, c, k, x0, dx, c_omega, c_power):
     """``_rhs`` at time ``t`` of segment ``seg``."""
     f = t - seg[0]
@@ -204,7 +207,7 @@ def _rhs_at(y, t, seg, c, k, x0, dx, c_omega, c_power):
                 dx, c_omega, c_power)
 
 
-@_jit(inline=True)
+@_jit()
 def _hermite(ya, da, yb, db, h, s):
     """Cubic Hermite interpolant of a step at ``t_a + s h`` (``0 <= s <= 1``) from the end
     states and derivatives: fourth-order accurate, as the RK4 step is."""
@@ -223,7 +226,7 @@ def _hermite(ya, da, yb, db, h, s):
             h00 * ya[8] + h10 * da[8] + h01 * yb[8] + h11 * db[8])
 
 
-@_jit(inline=True)
+@_jit()
 def _sample(j, y, t_out, c, k, x0, dx, c_omega, c_power, window, out, acc):
     """Record sample ``j`` (state ``y`` at ``t_out[j]``): the output row, if stored, and the
     window accumulators ``acc`` = (sum |e|, peak |e|, count, E_hyd at t0, its time, E_hyd at
@@ -246,7 +249,7 @@ def _sample(j, y, t_out, c, k, x0, dx, c_omega, c_power, window, out, acc):
         out[j, 10], out[j, 11] = _fan(u, x0, dx, c_omega, c_power)
 
 
-@_jit(inline=True)
+@_jit()
 def _samples_in_step(j, ya, da, yb, db, t_a, h, t_out, c, k, x0, dx, c_omega, c_power, window,
                      out, acc):
     """Record the samples in ``(t_a, t_a + h]``; returns the next sample index."""
@@ -262,7 +265,7 @@ def _samples_in_step(j, ya, da, yb, db, t_a, h, t_out, c, k, x0, dx, c_omega, c_
     return j
 
 
-@_jit(inline=True)
+@_jit()
 def _regime(y, c, k):
     """Which side of every kink the state is on: thermostat corners (eq. 2.3), the play's
     dead zone, the output limits and, when saturated, the sign of the error (the clamp)."""
