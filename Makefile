@@ -42,8 +42,11 @@ demo: $(STAMP)
 		--items assessment/data/sample_items.csv --outcomes assessment/data/sample_outcomes.csv \
 		--gradebook out/grades/*/gradebook.csv --out out/assessment-abet
 
+# Two workers (pytest-xdist): the suite is about 4.5 minutes on two cores instead of 7.5.
+# TEST_WORKERS=0 runs it in one process.
+TEST_WORKERS ?= 2
 test: $(STAMP)
-	MPLBACKEND=Agg $(PY) -m pytest
+	MPLBACKEND=Agg $(PY) -m pytest -n $(TEST_WORKERS)
 
 # The checks marked slow (deselected by `make test`); CI runs them when its time allows.
 # pytest's exit 5 (nothing marked slow yet) is not a failure.
