@@ -281,6 +281,18 @@ def _regime(y, c, k):
     return phi_side + 3 * play_side + 9 * u_side + 27 * clamp_side
 
 
+@_jit(inline=True)
+def _segment(segs, s, max_step):
+    """Row ``s`` of the segments as a tuple, its number of steps of at most ``max_step`` and
+    their length (0 steps for a segment shorter than ``_EPS_T``)."""
+    seg = (segs[s, 0], segs[s, 1], segs[s, 2], segs[s, 3], segs[s, 4], segs[s, 5],
+           segs[s, 6], segs[s, 7])
+    if seg[0] >= seg[1] - _EPS_T:
+        return seg, 0, 0.0
+    n_steps = int(math.ceil((seg[1] - seg[0]) / max_step - 1e-12))
+    return seg, n_steps, (seg[1] - seg[0]) / n_steps
+
+
 @_jit()
 def _run(segs, t_out, max_step, c, kv, x0, dx, c_omega, c_power, window, out, metrics):
     """Integrate one run over the segments, sampling at ``t_out``.
@@ -304,13 +316,10 @@ def _run(segs, t_out, max_step, c, kv, x0, dx, c_omega, c_power, window, out, me
         j += 1
     total_steps = 0
     for s in range(segs.shape[0]):
-        seg = (segs[s, 0], segs[s, 1], segs[s, 2], segs[s, 3], segs[s, 4], segs[s, 5],
-               segs[s, 6], segs[s, 7])
-        t = seg[0]
-        if t >= seg[1] - _EPS_T:
+        seg, n_steps, h = _segment(segs, s, max_step)
+        if n_steps == 0:
             continue
-        n_steps = int(math.ceil((seg[1] - t) / max_step - 1e-12))
-        h = (seg[1] - t) / n_steps
+        t = seg[0]
         total_steps += n_steps
         side = _regime(y, c, k)
         d = _rhs_at(y, t, seg, c, k, x0, dx, c_omega, c_power)

@@ -51,7 +51,7 @@ import numpy as np
 from scipy.interpolate import PchipInterpolator
 
 from .fastloop import (COMPILED, _EPS_T, _SUBSTEPS, _axpy, _fan, _hermite, _jit, _regime, _rhs,
-                       _setup, controller_vector)
+                       _segment, _setup, controller_vector)
 from .hydraulics import _OMEGA_EPS, flow_force_coefficients, steady_drive_map
 from .parameters import PlantParameters
 from .plant import Plant
@@ -283,13 +283,10 @@ def _run(segs, t_out, max_step, n_sub, c, kv, dc, x0, dx, c_kff, c_bff, out):
     redone = 0
     calls = 0
     for s in range(segs.shape[0]):
-        seg = (segs[s, 0], segs[s, 1], segs[s, 2], segs[s, 3], segs[s, 4], segs[s, 5],
-               segs[s, 6], segs[s, 7])
-        t = seg[0]
-        if t >= seg[1] - _EPS_T:
+        seg, n_steps, h = _segment(segs, s, max_step)
+        if n_steps == 0:
             continue
-        n_steps = int(math.ceil((seg[1] - t) / max_step - 1e-12))
-        h = (seg[1] - t) / n_steps
+        t = seg[0]
         hd = h / n_sub
         total += n_steps
         drive += n_steps * n_sub
