@@ -26,6 +26,7 @@ an empty and with a warm on-disk cache. Results: ``benchmarks/results/ecool_comp
 and ``.md``.
 """
 
+import argparse
 import json
 import math
 import os
@@ -501,8 +502,10 @@ def main(out_dir=os.path.join(HERE, "results")):
 
 
 if __name__ == "__main__":
-    if sys.argv[1:] == ["compiled"]:
-        compiled_section()
-    else:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("section", nargs="?", choices=("all", "compiled"), default="all",
+                        help="'compiled': only the compiled loop's section; "
+                             "'all' (default): both sections")
+    if parser.parse_args().section == "all":
         main()
-        compiled_section()
+    compiled_section()
