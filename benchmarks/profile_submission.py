@@ -2,14 +2,16 @@
 
 The machine is shared, so every number is CPU time (user + system), not wall time:
 
-- parent phases (``time.thread_time`` of the grading thread): reading the notebook,
-  building the cases (references of drawn cases; fixed cases come from the batch cache),
-  the forbidden-name scan, judging, writing the result file;
+- parent phases (``time.thread_time`` of the threads that run and judge a submission):
+  reading the notebook, the expected outputs of its cases (references of drawn cases;
+  fixed cases come from the batch cache), the forbidden-name scan, judging, writing the
+  result file;
 - sandbox phases, read from ``/proc/<pid>/stat`` of the student process and of its
   supervisor: set-up (namespaces, mounts, chroot tree; the supervisor's CPU), the notebook's
   cells, the questions' cases;
 - the fork server's start (its own CPU once preloaded and warmed; its wall from its start,
-  which overlaps the lab's loading, to ready) and the lab's loading, paid once per batch.
+  which overlaps the lab's loading, to ready) and the lab's loading (the master's run
+  included, which overlaps the first sandboxes), paid once per batch.
 
 Usage::
 
@@ -31,7 +33,7 @@ from pathlib import Path
 REPO = Path(__file__).resolve().parents[1]
 sys.path[:0] = [str(REPO)]
 
-from grader import forkserver, isolation, runner  # noqa: E402
+from grader import forkserver, isolation, labs, runner  # noqa: E402
 from grader.exports import atomic_write, dumps  # noqa: E402
 from grader.grade import grade  # noqa: E402
 
@@ -85,18 +87,29 @@ class Probe:
             saved.append((owner, name, getattr(owner, name)))
             setattr(owner, name, value)
 
-        original_grade = runner._grade
+        original_run, original_judge = runner._run_submission, runner._judge
 
-        def per_submission(*args, **kwargs):
+        def run_half(*args, **kwargs):      # a submission's row starts in its run thread
             self.local.row = {}
+            self.rows.append(self.local.row)
             t0 = time.thread_time()
             try:
-                return original_grade(*args, **kwargs)
+                ran = original_run(*args, **kwargs)
+                ran.profile_row = self.local.row
+                return ran
             finally:
-                self.local.row["parent_total"] = time.thread_time() - t0
-                self.rows.append(self.local.row)
+                self.add("parent_total", time.thread_time() - t0)
 
-        patch(runner, "_grade", per_submission)
+        def judge_half(ran):                # ... and goes on in the judging thread
+            self.local.row = ran.profile_row
+            t0 = time.thread_time()
+            try:
+                return original_judge(ran)
+            finally:
+                self.add("parent_total", time.thread_time() - t0)
+
+        patch(runner, "_run_submission", run_half)
+        patch(runner, "_judge", judge_half)
         for owner, name, key in patches:
             patch(owner, name, self.timed(key, getattr(owner, name)))
 
@@ -168,21 +181,28 @@ def profile_lab(lab, tier, copies, work):
         return out
 
     undo = probe.install([(runner, "read_notebook", "parent_read"),
-                          (runner, "build_cases", "parent_cases"),
+                          (runner, "fill_expected", "parent_cases"),
                           (runner, "scan_cells", "parent_scan"),
                           (runner, "_judge_question", "parent_judge")])
     original_write = grade_module.atomic_write
     grade_module.atomic_write = probe_write(probe, original_write)
     forkserver.ForkServer.__init__, forkserver.ForkServer.ready = init_, ready_
-    load_cpu = {}
-    original_load = grade_module.load_lab
+    load_cpu = {"cpu": 0.0}
+    original_load, original_master = grade_module.load_lab, labs._MasterJob.run
 
     def load_(*args, **kwargs):
-        t0 = time.process_time()
+        t0 = time.thread_time()
         loaded = original_load(*args, **kwargs)
-        load_cpu["cpu"] = time.process_time() - t0
+        load_cpu["cpu"] += time.thread_time() - t0
         return loaded
-    grade_module.load_lab = load_
+
+    def master_(job):                   # in a thread of its own, beside the first sandboxes
+        t0 = time.thread_time()
+        try:
+            return original_master(job)
+        finally:
+            load_cpu["cpu"] += time.thread_time() - t0
+    grade_module.load_lab, labs._MasterJob.run = load_, master_
     try:
         t0 = time.monotonic()
         cpu0 = time.process_time()
@@ -194,7 +214,7 @@ def profile_lab(lab, tier, copies, work):
         undo()
         grade_module.atomic_write = original_write
         forkserver.ForkServer.__init__, forkserver.ForkServer.ready = server_init, server_ready
-        grade_module.load_lab = original_load
+        grade_module.load_lab, labs._MasterJob.run = original_load, original_master
     keys = sorted({k for r in probe.rows for k in r})
     steady = probe.rows[1:] or probe.rows
     median = {k: round(statistics.median(r.get(k, 0.0) for r in steady), 3) for k in keys}

@@ -14,11 +14,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .errors import AuthoringError, ProtocolError
+from .errors import AuthoringError, MasterError, ProtocolError
 from .exercise import rng_for
 from .protocol import decode_value, encode_value
 
-__all__ = ["CaseSpec", "submission_seed", "build_cases", "canonical", "FixedCaseReference"]
+__all__ = ["CaseSpec", "submission_seed", "case_inputs", "fill_expected", "build_cases", "canonical", "FixedCaseReference"]
 
 
 @dataclass
@@ -91,6 +91,8 @@ def canonical(value):
 def _expected(question, reference, case, where):
     try:
         out = reference(*case.args, **case.kwargs)
+    except MasterError:
+        raise                      # the master's own failure, not this case's: the batch stops
     except Exception as exc:
         raise AuthoringError(f"question {question.name!r}, {where}: the reference raised "
                              f"{type(exc).__name__}: {exc}") from exc
@@ -98,6 +100,52 @@ def _expected(question, reference, case, where):
         return canonical(out)
     except ProtocolError as exc:
         raise AuthoringError(f"question {question.name!r}, {where}: reference output: {exc}") from None
+
+
+def case_inputs(question, *, seed, position, public_only=False):
+    """Return the public, hidden and drawn cases of ``question``, their expected outputs not yet computed.
+
+    The sandbox needs only the inputs: the grader sends them while the expected outputs are
+    computed beside it (:func:`fill_expected`), which the sandbox never sees.
+
+    Parameters
+    ----------
+    question : Question
+    seed : int
+        The submission's seed.
+    position : int
+        Index of the question in the lab (decorrelates the draws of questions).
+    public_only : bool
+        Only the public cases (self-check, assign).
+
+    Returns
+    -------
+    list of CaseSpec
+        ``expected`` is None.
+    """
+    specs = []
+    for i, case in enumerate(question.public):
+        specs.append(CaseSpec("public", i, case.args, case.kwargs, None, case.label))
+    if not public_only:
+        hidden = list(question.hidden)
+        if question.draw is not None:
+            hidden.extend(question.draw.cases(rng_for([seed, position])))
+        for i, case in enumerate(hidden):
+            specs.append(CaseSpec("hidden", i, case.args, case.kwargs, None, None))
+    return specs
+
+
+def fill_expected(question, reference, specs):
+    """Set every spec's expected output from the trusted ``reference``; return ``specs``.
+
+    Raises
+    ------
+    AuthoringError
+        If the reference fails on a case (naming question and case).
+    """
+    for spec in specs:
+        spec.expected = _expected(question, reference, spec, spec.name)
+    return specs
 
 
 def build_cases(question, reference, *, seed, position, public_only=False):
@@ -123,18 +171,8 @@ def build_cases(question, reference, *, seed, position, public_only=False):
     AuthoringError
         If the reference fails on a case (naming question and case).
     """
-    specs = []
-    for i, case in enumerate(question.public):
-        specs.append(CaseSpec("public", i, case.args, case.kwargs, None, case.label))
-    if not public_only:
-        hidden = list(question.hidden)
-        if question.draw is not None:
-            hidden.extend(question.draw.cases(rng_for([seed, position])))
-        for i, case in enumerate(hidden):
-            specs.append(CaseSpec("hidden", i, case.args, case.kwargs, None, None))
-    for spec in specs:
-        spec.expected = _expected(question, reference, spec, spec.name)
-    return specs
+    return fill_expected(question, reference,
+                         case_inputs(question, seed=seed, position=position, public_only=public_only))
 
 
 class FixedCaseReference:

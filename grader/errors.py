@@ -7,6 +7,7 @@ and a test can match the message.
 __all__ = [
     "GraderError",
     "AuthoringError",
+    "MasterError",
     "LabNotFoundError",
     "SubmissionError",
     "ProtocolError",
@@ -20,6 +21,10 @@ class GraderError(ValueError):
 
 class AuthoringError(GraderError):
     """A lab definition or master notebook is malformed (names the file, cell or question)."""
+
+
+class MasterError(AuthoringError):
+    """The master notebook, run beside the first sandboxes, failed: the batch stops."""
 
 
 class LabNotFoundError(GraderError):

@@ -160,7 +160,8 @@ def figure_value(value):
     return summarise(_drawn(value, False), returned=value)
 
 
-_PYPLOT_LOCK = threading.Lock()
+PYPLOT_LOCK = threading.Lock()
+"""Held while this process draws with pyplot (a global state): references, the master."""
 
 
 def figure_reference(reference, *, question, variable=False):
@@ -189,7 +190,7 @@ def figure_reference(reference, *, question, variable=False):
         When the reference draws no figure (from the wrapped call; at once for a variable).
     """
     def summary_of(args, kwargs):
-        with _PYPLOT_LOCK:
+        with PYPLOT_LOCK:
             out = figure_value(reference()) if variable else figure_answer(reference, args, kwargs)
         if not out["figure"]:
             raise AuthoringError(f"question {question!r}: the reference drew no figure (it returned "

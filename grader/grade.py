@@ -20,7 +20,8 @@ gradebook as an uninterrupted run.
 
 import json
 import logging
-from concurrent.futures import ThreadPoolExecutor, as_completed
+import queue
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 from . import isolation, marking, shards
@@ -32,7 +33,7 @@ from .feedback import student_markdown
 from .forkserver import ForkServer
 from .labs import declared_needs, load_lab
 from .lms import write_lms_files
-from .runner import Settings, grade_submission
+from .runner import Settings, judge_submission, run_submission
 from .submissions import collect
 
 __all__ = ["grade", "GradeReport", "start_server"]
@@ -151,7 +152,7 @@ def grade(lab, submissions, *, out, jobs=1, timeout=20.0, memory_mb=512, budget=
     early = _early_server(lab, labs_dir, Path(out), force, chosen)
     try:
         try:
-            loaded = load_lab(lab, labs_dir=labs_dir)
+            loaded = load_lab(lab, labs_dir=labs_dir, background=True)
         except OSError as exc:
             raise LabNotFoundError(f"{exc.filename or lab}: the lab cannot be read ({exc.strerror})") from None
         loaded.references = {q.name: FixedCaseReference(q, loaded.references[q.name]) for q in loaded.lab.questions}
@@ -182,6 +183,7 @@ def grade(lab, submissions, *, out, jobs=1, timeout=20.0, memory_mb=512, budget=
                 todo.append((s, path))
         if todo:
             _run(todo, done, loaded, settings, jobs, progress, chosen, early)
+        loaded.wait_master()      # its failure stops the batch even when every result was stored
         results = [done[s.student] for s in subs]
         combined = marking.apply_marks(loaded.lab, results, answers, new_marks, out, marks) \
             if loaded.lab.manual else results
@@ -272,24 +274,40 @@ def start_server(loaded, tier, hide, early=None):
 
 
 def _run(todo, done, loaded, settings, jobs, progress, tier=None, early=None):
+    """Grade ``todo`` into ``done``: ``jobs`` threads drive sandboxes, one more judges.
+
+    The judging thread computes the expected outputs (the master's first, when it runs in
+    the background) and judges each submission whose sandboxes have finished, while the
+    sandboxes of the next ones run: the references' work is off the sandboxes' way.
+    """
     server = start_server(loaded, tier, list(loaded.hide) + list(settings.hide), early)
     bar = _progress(len(todo), progress)
-    try:
-        def work(item):
-            sub, path = item
-            result = grade_submission(sub, loaded, server, settings)
-            atomic_write(path, dumps(result))
-            return sub.student, result
+    finished = queue.Queue()       # futures of judged submissions, and of runs that raised
+    judges = ThreadPoolExecutor(max_workers=1, thread_name_prefix="grader-judge")
+    pool = ThreadPoolExecutor(max_workers=jobs, thread_name_prefix="grader-run")
 
-        with ThreadPoolExecutor(max_workers=jobs) as pool:
-            for fut in as_completed([pool.submit(work, item) for item in todo]):
-                student, result = fut.result()
-                done[student] = result
-                if result["status"] in ("error", "wrong_lab"):  # ungradable: logged by the runner
-                    log.warning("%s: %s", student, result["message"])
-                if bar is not None:
-                    bar.update(1)
+    def judge(ran, path):
+        result = judge_submission(ran)
+        atomic_write(path, dumps(result))
+        return ran.submission.student, result
+
+    def work(item):
+        sub, path = item
+        judges.submit(judge, run_submission(sub, loaded, server, settings), path).add_done_callback(finished.put)
+
+    try:
+        for item in todo:
+            pool.submit(work, item).add_done_callback(lambda f: f.exception() and finished.put(f))
+        for _ in todo:
+            student, result = finished.get().result()
+            done[student] = result
+            if result["status"] in ("error", "wrong_lab"):  # ungradable: logged by the runner
+                log.warning("%s: %s", student, result["message"])
+            if bar is not None:
+                bar.update(1)
     finally:
+        pool.shutdown(cancel_futures=True)      # after a failure: nothing new starts, and
+        judges.shutdown(cancel_futures=True)    # the queued judgements are dropped
         if bar is not None:
             bar.close()
         server.close()

@@ -16,15 +16,16 @@ import itertools
 import logging
 import os
 import sys
+import threading
 from dataclasses import dataclass, field
 from pathlib import Path
 
 from .answers import check_master
 from .cases import build_cases, submission_seed
-from .errors import AuthoringError, LabNotFoundError, SubmissionError
+from .errors import AuthoringError, LabNotFoundError, MasterError, SubmissionError
 from .exercise import DEFAULT_PRELOAD, Lab, check_draw_names
 from .figure_check import FigureCheck
-from .figures import figure_reference
+from .figures import PYPLOT_LOCK, figure_reference
 from .notebook import cell_source, code_cells, question_of_cell, read_notebook
 
 __all__ = ["LoadedLab", "find_lab", "load_lab", "declared_needs", "source_files", "resolve_dotted", "signature_params",
@@ -63,6 +64,8 @@ class LoadedLab:
         Absolute paths hidden from the sandbox.
     definition : module
         The imported ``exercises.py`` (its helpers and constants, for the lab's own tests).
+    master_job : object or None
+        The master running in the background (``load_lab(..., background=True)``), else None.
     """
 
     lab: Lab
@@ -77,6 +80,21 @@ class LoadedLab:
     python_path: tuple = ()
     hide: tuple = ()
     definition: object = None
+    master_job: object = None
+
+    def wait_master(self):
+        """Wait for a master running in the background; nothing to wait for otherwise.
+
+        Raises
+        ------
+        grader.errors.MasterError
+            What the master raised (naming its cell), or a check of its references.
+        """
+        if self.master_job is not None:
+            try:
+                self.master_job.wait()
+            except AuthoringError as exc:
+                raise MasterError(str(exc)) from None
 
     def server_needs(self):
         """What its fork server starts with: ``preload``, ``python_path`` and ``warm`` (a dict)."""
@@ -235,7 +253,7 @@ def _check_master_questions(lab, master, where):
             raise AuthoringError(f"{where}: no cell starts with '# QUESTION {q.name}'")
 
 
-def load_lab(name, *, labs_dir=None):
+def load_lab(name, *, labs_dir=None, background=False):
     """Find, import and check a lab.
 
     Parameters
@@ -243,6 +261,11 @@ def load_lab(name, *, labs_dir=None):
     name : str
         Lab folder or name (see :func:`find_lab`).
     labs_dir : str or Path, optional
+    background : bool
+        Run the master (for the references of questions whose reference is ``"master"``) in
+        a thread of its own and return at once: a batch's first sandboxes run beside it, and
+        its references wait for it (:class:`~grader.errors.MasterError` if it fails; see
+        :meth:`LoadedLab.wait_master`). Off: the master runs here and its failure raises.
 
     Returns
     -------
@@ -279,38 +302,34 @@ def load_lab(name, *, labs_dir=None):
     loaded = LoadedLab(lab=lab, folder=folder, master=master, version=digest[:16], salt=salt,
                        preload=preload, warm=lab.warm, python_path=python_path,
                        definition=definition)
-    ns = None
     hide = {str(folder)}
     for q in lab.questions:
-        ref = q.reference
-        if ref == "master":
-            ns = ns if ns is not None else loaded.master_namespace()
-            ref = ns.get(q.function)
-            if not callable(ref) and q.kind == "function":
-                raise AuthoringError(f"{master_path.name}: question {q.name!r}: the master defines "
-                                     f"no function {q.function!r}")
-            if q.kind == "variable":
-                if q.function not in ns:
-                    raise AuthoringError(f"{master_path.name}: question {q.name!r}: the master "
-                                         f"defines no variable {q.function!r}")
-                value = ns[q.function]
-                ref = lambda value=value: value  # noqa: E731 - a constant reference
-        elif isinstance(ref, str):
-            ref = resolve_dotted(ref)
-            if not callable(ref):
-                raise AuthoringError(f"{def_path}: question {q.name!r}: reference {q.reference!r} "
-                                     "cannot be imported")
-        _check_question(q, ref, def_path.name)
-        qual = _qualified(ref) if q.reference != "master" else None
-        if isinstance(q.compare, FigureCheck):
-            ref = figure_reference(ref, question=q.name, variable=q.kind == "variable")
-        loaded.references[q.name] = ref
+        _check_forbid(q, def_path.name)
         forbid = set(q.forbid)
-        if qual and any(qual == m or qual.startswith(m + ".") for m in preload):
-            forbid.add(qual)
+        if q.reference != "master":
+            ref = q.reference
+            if isinstance(ref, str):
+                ref = resolve_dotted(ref)
+                if not callable(ref):
+                    raise AuthoringError(f"{def_path}: question {q.name!r}: reference {q.reference!r} "
+                                         "cannot be imported")
+            _check_draw(q, ref, def_path.name)
+            qual = _qualified(ref)
+            if qual and any(qual == m or qual.startswith(m + ".") for m in preload):
+                forbid.add(qual)
+            loaded.references[q.name] = _figure_wrapped(q, ref)
         loaded.forbid[q.name] = tuple(sorted(forbid))
         for dotted in forbid:
             hide.update(source_files(dotted))
+    from_master = [q for q in lab.questions if q.reference == "master"]
+    if from_master:
+        job = _MasterJob(loaded, from_master, master_path.name, def_path.name)
+        if background:
+            loaded.master_job = job.start()
+            loaded.references.update({q.name: _MasterReference(job, q.name) for q in from_master})
+        else:
+            job.run()
+            loaded.references.update(job.wait())
     hide.update(str((folder / p).resolve()) for p in lab.hide)
     hide.update(_sibling_labs(folder))
     hide.update(_repositories(hide))
@@ -339,17 +358,91 @@ def _check_preload(lab, where):
                                  "install it, or fix or remove it in Lab(preload=...)")
 
 
-def _check_question(q, ref, where):
-    """A question's forbidden names resolve, and its Draw names are its parameters."""
+def _check_forbid(q, where):
+    """A question's forbidden names resolve (a misspelt one would forbid nothing)."""
     for dotted in q.forbid:
         if resolve_dotted(dotted) is None:
             raise AuthoringError(f"{where}: question {q.name!r}: forbid entry {dotted!r} does not "
                                  "resolve to a module attribute: fix its spelling (nothing would "
                                  "be forbidden)")
+
+
+def _check_draw(q, ref, where):
+    """A question's Draw names are its reference's parameters."""
     if q.draw is not None and not q.params and not _variadic(ref):
         params = signature_params(ref)
         if params:
             check_draw_names(f"{where}: question {q.name!r}", q.draw, params)
+
+
+def _figure_wrapped(q, ref):
+    return figure_reference(ref, question=q.name, variable=q.kind == "variable") \
+        if isinstance(q.compare, FigureCheck) else ref
+
+
+class _MasterJob:
+    """The references that come from the master: its code run once, here or in a thread."""
+
+    def __init__(self, loaded, questions, master_name, def_name):
+        self._loaded, self._questions = loaded, questions
+        self._names = master_name, def_name
+        self._done = threading.Event()
+        self._references, self._error = {}, None
+
+    def start(self):
+        threading.Thread(target=self.run, name="grader-master", daemon=True).start()
+        return self
+
+    def run(self):
+        """Run the master and resolve its questions' references (errors kept for :meth:`wait`)."""
+        master_name, def_name = self._names
+        try:
+            with PYPLOT_LOCK:       # the master may draw; pyplot is one state per process
+                ns = self._loaded.master_namespace()
+            for q in self._questions:
+                ref = ns.get(q.function)
+                if not callable(ref) and q.kind == "function":
+                    raise AuthoringError(f"{master_name}: question {q.name!r}: the master defines "
+                                         f"no function {q.function!r}")
+                if q.kind == "variable":
+                    if q.function not in ns:
+                        raise AuthoringError(f"{master_name}: question {q.name!r}: the master "
+                                             f"defines no variable {q.function!r}")
+                    value = ns[q.function]
+                    ref = lambda value=value: value  # noqa: E731 - a constant reference
+                _check_draw(q, ref, def_name)
+                self._references[q.name] = _figure_wrapped(q, ref)
+        except AuthoringError as exc:
+            self._error = exc
+        finally:
+            self._done.set()
+
+    def wait(self):
+        """Return the references (question name -> callable) once resolved.
+
+        Raises
+        ------
+        AuthoringError
+            What the master or a reference check raised.
+        """
+        self._done.wait()
+        if self._error is not None:
+            raise self._error
+        return self._references
+
+
+class _MasterReference:
+    """A reference from a master that runs in the background: each call waits for it."""
+
+    def __init__(self, job, name):
+        self._job, self._name = job, name
+
+    def __call__(self, *args, **kwargs):
+        try:
+            references = self._job.wait()
+        except AuthoringError as exc:
+            raise MasterError(str(exc)) from None
+        return references[self._name](*args, **kwargs)
 
 
 def _variadic(func):

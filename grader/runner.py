@@ -18,9 +18,9 @@ import time
 from dataclasses import dataclass, field
 
 from .assign import IDENTITY_KEY
-from .cases import build_cases, submission_seed
+from .cases import case_inputs, fill_expected, submission_seed
 from .compare import Verdict, judge
-from .errors import AuthoringError, ProtocolError, SandboxError, SubmissionError
+from .errors import AuthoringError, MasterError, ProtocolError, SandboxError, SubmissionError
 from .feedback import plain
 from .figure_check import NO_FIGURE, FigureCheck, stored
 from .forbidden import scan_cells
@@ -30,7 +30,7 @@ from .protocol import decode_value, encode_value, short_text
 from .sandbox import Limits
 from .tripwire import MARKER
 
-__all__ = ["Settings", "grade_submission"]
+__all__ = ["Settings", "Ran", "grade_submission", "run_submission", "judge_submission"]
 
 log = logging.getLogger(__name__)
 MAX_RESTARTS = 6
@@ -473,6 +473,8 @@ def _identity(nb, loaded):
 def grade_submission(submission, loaded, server, settings):
     """Grade one submission; return its result dict (never raises for bad submissions).
 
+    The same as :func:`judge_submission` of :func:`run_submission`, one after the other.
+
     Parameters
     ----------
     submission : grader.submissions.Submission
@@ -486,15 +488,107 @@ def grade_submission(submission, loaded, server, settings):
         ``student``, ``status`` (graded/error/timeout/wrong_lab), ``message``, ``score``, ``max_score``,
         ``seed``, ``questions`` (per case detail, hidden ones included: instructor only),
         ``cells`` (errors per cell), ``protections``.
+
+    Raises
+    ------
+    grader.errors.MasterError
+        When the master run in the background (``load_lab(..., background=True)``) failed.
+    """
+    return judge_submission(run_submission(submission, loaded, server, settings))
+
+
+@dataclass
+class Ran:
+    """A submission whose sandboxes have run, its answers not yet judged (:func:`run_submission`).
+
+    Attributes
+    ----------
+    submission : grader.submissions.Submission
+    loaded : grader.labs.LoadedLab
+    settings : Settings
+    result : dict
+        The result so far; final when ``specs`` is None (refused, unreadable, ungradable).
+    specs : dict or None
+        Question name -> its cases, expected outputs not yet computed.
+    run : _Run or None
+    static : grader.forbidden.ScanResult or None
+        Forbidden names found in the cells' source.
+    note : str or None
+        Message to prepend (an older handout).
+    elapsed : float
+        Seconds spent on it so far (waiting for its turn not counted).
+    """
+
+    submission: object
+    loaded: object
+    settings: Settings
+    result: dict
+    specs: dict = None
+    run: object = None
+    static: object = None
+    note: str = None
+    elapsed: float = 0.0
+
+
+def run_submission(submission, loaded, server, settings):
+    """First half of grading: the submission's cases drawn, its notebook and questions run in sandboxes.
+
+    Nothing here needs an expected output: the grader runs the sandboxes of the next
+    submissions while a thread of its own computes them (:func:`judge_submission`).
+
+    Parameters
+    ----------
+    submission : grader.submissions.Submission
+    loaded : grader.labs.LoadedLab
+    server : grader.forkserver.ForkServer
+    settings : Settings
+
+    Returns
+    -------
+    Ran
     """
     started = time.monotonic()
     try:
-        result = _grade(submission, loaded, server, settings)
+        ran = _run_submission(submission, loaded, server, settings)
     except Exception as exc:  # a grader bug must cost this row only, never the batch
-        log.error("%s: internal grader error (%s: %s)", submission.source, type(exc).__name__, exc)
-        result = _blank_result(submission, loaded, settings)
-        result["message"] = f"internal grader error: {type(exc).__name__}"
-    result["elapsed_s"] = round(time.monotonic() - started, 4)
+        ran = Ran(submission, loaded, settings, _internal_error(submission, loaded, settings, exc))
+    ran.elapsed = time.monotonic() - started
+    return ran
+
+
+def judge_submission(ran):
+    """Second half of grading: expected outputs from the references, every answer judged.
+
+    Parameters
+    ----------
+    ran : Ran
+        From :func:`run_submission`.
+
+    Returns
+    -------
+    dict
+        The result, as :func:`grade_submission` returns it.
+
+    Raises
+    ------
+    grader.errors.MasterError
+        When the master run in the background failed: no submission can be judged.
+    """
+    started = time.monotonic()
+    try:
+        result = _judge(ran) if ran.specs is not None else ran.result
+    except MasterError:
+        raise
+    except Exception as exc:  # a grader bug must cost this row only, never the batch
+        result = _internal_error(ran.submission, ran.loaded, ran.settings, exc)
+    result["elapsed_s"] = round(ran.elapsed + time.monotonic() - started, 4)
+    return result
+
+
+def _internal_error(submission, loaded, settings, exc):
+    log.error("%s: internal grader error (%s: %s)", submission.source, type(exc).__name__, exc)
+    result = _blank_result(submission, loaded, settings)
+    result["message"] = f"internal grader error: {type(exc).__name__}"
     return result
 
 
@@ -506,47 +600,61 @@ def _blank_result(submission, loaded, settings):
             "seed": None, "questions": [], "cells": {}, "protections": None}
 
 
-def _grade(submission, loaded, server, settings):
+def _run_submission(submission, loaded, server, settings):
     lab = loaded.lab
     result = _blank_result(submission, loaded, settings)
+    done = Ran(submission, loaded, settings, result)
     if submission.problem:
         result["message"] = submission.problem
-        return result
+        return done
     try:
         nb = read_notebook(submission.data, where=submission.source)
     except SubmissionError as exc:
         result["message"] = str(exc)
-        return result
+        return done
     identity, note = _identity(nb, loaded)
     if identity is not None:
         result.update(status="wrong_lab", message=identity)
-        return result
+        return done
     cells = code_cells(nb)
     seed = submission_seed(loaded.salt, submission.student, submission.sha256)
     result["seed"] = seed
     try:
-        specs = {q.name: build_cases(q, loaded.references[q.name], seed=seed, position=i)
-                 for i, q in enumerate(lab.questions)}
+        specs = {q.name: case_inputs(q, seed=seed, position=i) for i, q in enumerate(lab.questions)}
     except AuthoringError as exc:
-        return _ungradable(result, str(exc))
+        _ungradable(result, str(exc))
+        return done
     static = scan_cells(cells, sorted({f for fs in loaded.forbid.values() for f in fs}))
     run = _Run(loaded, server, settings, cells)
     try:
         _drive(run, specs)
     except SandboxError as exc:
-        return _ungradable(result, f"the sandbox failed: {exc}")
+        _ungradable(result, f"the sandbox failed: {exc}")
+        return done
+    return Ran(submission, loaded, settings, result, specs, run, static, note)
+
+
+def _judge(ran):
+    lab, loaded, result, run, static = ran.loaded.lab, ran.loaded, ran.result, ran.run, ran.static
+    try:
+        for q in lab.questions:
+            fill_expected(q, loaded.references[q.name], ran.specs[q.name])
+    except MasterError:
+        raise
+    except AuthoringError as exc:
+        return _ungradable(result, str(exc))
     questions = []
     for q in lab.questions:
         answer = run.answers.get(q.name, ("crash", "not run"))
         hits = set(loaded.forbid[q.name]) & (set(static) | set(run.cell_hits)
                                             | set(answer.get("hits", []) if isinstance(answer, dict) else []))
-        questions.append(_judge_question(q, answer, specs[q.name], hits, settings,
+        questions.append(_judge_question(q, answer, ran.specs[q.name], hits, ran.settings,
                                          run.exits.get(q.name, "")))
     result["questions"] = questions
     result["score"] = round(sum(q["score"] for q in questions), 4)
     result["status"], result["message"] = _summary(run, questions)
-    if note:
-        result["message"] = "; ".join(m for m in (note, result["message"]) if m)
+    if ran.note:
+        result["message"] = "; ".join(m for m in (ran.note, result["message"]) if m)
     if static.skipped:
         skipped = f"cells {static.skipped[0]}-{static.skipped[-1]} not scanned for forbidden names (too long)"
         result["message"] = "; ".join(m for m in (result["message"], skipped) if m)

@@ -1,0 +1,103 @@
+"""A batch runs the master beside its first sandboxes, and judges beside the next ones.
+
+``grader grade`` loads the lab with ``background=True``: the master's code runs in a thread
+of the grader while the sandboxes run the notebooks, and the expected outputs are computed
+in one more thread while the next submissions run. What a user sees must not change: the
+same scores, and a master that fails stops the batch with one line, no result stored.
+"""
+
+import json
+import sys
+import threading
+import types
+
+import pytest
+
+from grader import runner
+from grader.cli import main
+from grader.errors import MasterError
+from grader.grade import grade
+from grader.labs import load_lab
+from grader.notebook import code_cell, new_notebook
+
+SOLUTION = "# QUESTION q1\ndef root(x, k):\n    # BEGIN SOLUTION\n    return math.sqrt(x) * k\n    # END SOLUTION\n"
+
+
+def _lab(folder, *master_cells):
+    """A one-question lab whose master runs ``master_cells`` after the solution."""
+    folder.mkdir()
+    (folder / "exercises.py").write_text(
+        "import math\nfrom grader.exercise import Case, Lab, Question\n"
+        "LAB = Lab(name='one', seed='s', questions=[Question('q1', function='root', points=2, "
+        "reference='master', public=[Case(4.0, 1.0)], hidden=[Case(9.0, 2.0)])])\n")
+    cells = [code_cell("import math"), code_cell(SOLUTION)] + [code_cell(c) for c in master_cells]
+    (folder / "master.ipynb").write_text(json.dumps(new_notebook(cells)))
+    return str(folder)
+
+
+def _submissions(folder, **bodies):
+    folder.mkdir()
+    for student, body in bodies.items():
+        (folder / f"{student}.ipynb").write_text(json.dumps(new_notebook([code_cell(body)])))
+    return str(folder)
+
+
+RIGHT = "import math\ndef root(x, k):\n    return math.sqrt(x) * k"
+WRONG = "def root(x, k):\n    return x * k"
+
+
+def test_the_first_sandbox_runs_while_the_master_still_runs(tmp_path, monkeypatch):
+    # the master can only finish once a sandbox has started: run first, it would wait 30 s
+    # and raise; run beside the sandboxes, it finishes and every score is as usual
+    gate = types.ModuleType("_master_gate")
+    gate.started = threading.Event()
+    monkeypatch.setitem(sys.modules, "_master_gate", gate)
+    drive = runner._drive
+
+    def drive_and_open(run, specs):
+        gate.started.set()
+        return drive(run, specs)
+    monkeypatch.setattr(runner, "_drive", drive_and_open)
+    lab = _lab(tmp_path / "lab", "import _master_gate\n"
+                                 "assert _master_gate.started.wait(30), 'no sandbox ran beside the master'")
+    subs = _submissions(tmp_path / "subs", amy=RIGHT, bob=WRONG)
+    report = grade(lab, [subs], out=tmp_path / "out", jobs=2, progress=False)
+    scores = {r["student"]: r["score"] for r in report.results}
+    assert scores == {"amy": 2.0, "bob": 0.0}      # sqrt(4)*1 = 2 and sqrt(9)*2 = 6 vs 4 and 18
+
+
+def test_a_master_failing_in_the_background_stops_the_batch_with_one_line(tmp_path, capsys):
+    lab = _lab(tmp_path / "lab", "raise RuntimeError('the rig is unplugged')")
+    subs = _submissions(tmp_path / "subs", amy=RIGHT, bob=WRONG, cy=RIGHT)
+    out = tmp_path / "out"
+    assert main(["-q", "grade", lab, subs, "--out", str(out), "--jobs", "2"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == ["grader: master.ipynb, cell 2: the master solution raised RuntimeError: "
+                   "the rig is unplugged"]
+    assert not list((out / "results").glob("*.json"))     # nothing judged without a reference
+    assert not (out / "gradebook.csv").exists()
+
+
+def test_a_master_failure_is_reported_even_when_every_result_was_stored(tmp_path, capsys):
+    lab = tmp_path / "lab"
+    _lab(lab, "x = 1")
+    subs = _submissions(tmp_path / "subs", amy=RIGHT)
+    out = tmp_path / "out"
+    assert main(["-q", "grade", str(lab), subs, "--out", str(out)]) == 0
+    nb = json.loads((lab / "master.ipynb").read_text())
+    nb["cells"][2]["source"] = "raise KeyError('gone')"
+    (lab / "master.ipynb").write_text(json.dumps(nb))
+    # a new master is a new lab version: amy is regraded, and the failure stops it
+    assert main(["-q", "grade", str(lab), subs, "--out", str(out)]) == 2
+    assert "cell 2: the master solution raised KeyError" in capsys.readouterr().err
+
+
+def test_a_background_reference_waits_for_the_master_and_raises_its_error(tmp_path):
+    ok = load_lab(_lab(tmp_path / "ok"), background=True)
+    assert ok.references["q1"](16.0, 0.5) == pytest.approx(2.0)     # sqrt(16) * 0.5
+    ok.wait_master()
+    bad = load_lab(_lab(tmp_path / "bad", "1 / 0"), background=True)   # returns at once
+    with pytest.raises(MasterError, match=r"cell 2: the master solution raised ZeroDivisionError"):
+        bad.references["q1"](4.0, 1.0)
+    with pytest.raises(MasterError, match="ZeroDivisionError"):
+        bad.wait_master()
