@@ -83,6 +83,10 @@ LAB = Lab(
              "ecool.engine", "ecool.thermostat", "ecool.hydraulics", "ecool.units",
              "ecool.parameters", "scipy.integrate", "matplotlib", "matplotlib.pyplot"],
     seed="lab07-belt-or-hydraulics-9c3e",
+    # one short run of the compiled loop with the lab's PID: every sandbox inherits its
+    # machine code instead of loading it from numba's cache (about 1 s of CPU each)
+    warm="from ecool import TABLE_A1_PID, simulate\nfrom ecool.profiles import engine_test\n"
+         "simulate(engine_test(1), TABLE_A1_PID, t_end=60.0, method='compiled')",
     questions=[
         Question(
             "q1", function="drive_powers", points=2, reference=ref_drive_powers,
