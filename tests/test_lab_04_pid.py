@@ -184,7 +184,11 @@ def test_q8_reference_is_test_1_light_load_stage_in_celsius(loaded, run1):
     (line,) = ax["lines"]
     assert line["n"] == stage.sum()
     np.testing.assert_allclose(line["x"], run1.t[stage])
-    np.testing.assert_allclose(line["y"], run1["T_e_K"][stage] - 273.15, rtol=0, atol=1e-9)
+    # the handout's compiled loop exactly, and the adaptive path within the loop's 3 mK
+    # (docs/validation.md), far inside the question's 1e-3 of the line's range
+    fast = simulate(engine_test(1), TABLE_A1_PID, method="compiled")
+    np.testing.assert_allclose(line["y"], fast["T_e_K"][stage] - 273.15, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(line["y"], run1["T_e_K"][stage] - 273.15, rtol=0, atol=3e-3)
     assert ax["xlim"] == [2003.0, 2545.0]
     assert (ax["xlabel"], ax["ylabel"]) == ("time [s]", "engine temperature $T_e$ [°C]")
 

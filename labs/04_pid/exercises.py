@@ -6,7 +6,9 @@ notebook's solutions, which call ``ecool`` (operating point, linearisation, cont
 closed-loop simulation), except q6, whose solution writes the PID law out (so the mutation
 audit can reach each of its terms) and is checked against ``ecool.controllers.PID`` by the
 lab's tests; q8's reference figure is the master's (test 1 over the light-load stage). Case inputs are synthetic signals or engine speeds and gains
-drawn within ranges where every simulation takes well under a second.
+drawn within ranges where every simulation takes well under a second. The master's
+simulations, and so the references of q4, q7 and q8, run on the compiled loop
+(``method="compiled"``), compiled once per batch in the fork server (``warm``).
 """
 
 import numpy as np
@@ -48,6 +50,9 @@ LAB = Lab(
     master="master.ipynb",
     preload=["ecool", "ecool.plotting", "ecool.simulate", "ecool.linearize", "ecool.results",
              "matplotlib.pyplot", "scipy.integrate", "scipy.optimize", "control"],
+    # one short run of the compiled loop: every sandbox inherits its machine code
+    warm="from ecool.profiles import engine_test\nfrom ecool.simulate import simulate\n"
+         "simulate(engine_test(1), t_end=60.0, method='compiled')",
     seed="lab4-windup-and-reset-2012",
     questions=[
         Question("q1", function="steady_state_error", points=1,
@@ -89,7 +94,7 @@ LAB = Lab(
                  stub="return the final-value-theorem steady error T_e - t_ref [K]"),
         Question("q4", function="E_TEST6_K", points=1, kind="variable", reference="master",
                  compare=Scalar(rtol=0.0, atol=0.1),
-                 hint="simulate engine test 6 with TABLE_A1_P_ONLY (default options) and take "
+                 hint="simulate engine test 6 with TABLE_A1_P_ONLY (method='compiled') and take "
                       "the mean |e| of your steady_state_error over Table 2.1's window, "
                       "2279 +/- 50 s"),
         Question("q5", function="BIAS_V", points=1, kind="variable", reference="master",
@@ -148,7 +153,7 @@ LAB = Lab(
                                           "tolerance"),
                  public=[Case(KP_A1, KI_A1, KD_A1, label="Table A.1 gains")],
                  draw=Draw(2, kp=(0.3, 1.5), ki=(0.002, 0.03), kd=(0.0, 1.0)),
-                 hint="simulate(engine_test(1), PID(kp, ki, kd)) with the default options, "
+                 hint="simulate(engine_test(1), PID(kp, ki, kd), method='compiled'), "
                       "then your steady_state_error (the mean) and system_power (with "
                       "P_sys_kW converted to W) over the light-load stage 2003-2545 s",
                  stub="return np.array([mean |e| [K], P_sys [W]]) over the light-load stage"),
@@ -159,8 +164,9 @@ LAB = Lab(
                  params=("kp", "ki", "kd"),
                  public=[Case(KP_A1, KI_A1, KD_A1, label="Table A.1 gains")],
                  hidden=[Case(1.2, 0.02, 0.4)],
-                 hint="run = simulate(engine_test(1), PID(kp, ki, kd)); keep the samples of "
-                      "run.window(*T1_STAGE); plot kelvin_to_celsius(run['T_e_K']) against "
+                 hint="run = simulate(engine_test(1), PID(kp, ki, kd), method='compiled'); "
+                      "keep the samples of run.window(*T1_STAGE); plot "
+                      "kelvin_to_celsius(run['T_e_K']) against "
                       "run.t, as one line; ax.set_xlim(*T1_STAGE); labels 'time [s]' and "
                       "'engine temperature $T_e$ [°C]'",
                  stub="draw T_e [°C] against time over the light-load stage and return the figure"),
