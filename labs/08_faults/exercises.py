@@ -4,7 +4,7 @@ Every expected value comes from ``ecool.diagnosis`` (the reference methods the s
 re-write, all forbidden in every question), the threshold of q7 too (computed on the same
 seeded runs as the handout's), so grading never runs the master. Fault runs come from ``ecool.simulate`` with the faults
 of ``ecool.faults`` (engine test 1 of Table A.2 under the Table A.1 PID, reduced fidelity,
-the adaptive path); their measured ``T_e`` adds seeded noise; speed logs come from
+the adaptive path, the only one with faults); their measured ``T_e`` adds seeded noise; speed logs come from
 ``ecool.rig.TestCell`` with fixed seeds. Times in seconds [s], temperatures in kelvin [K],
 speeds in rpm and m/s. The
 written answer of Part F (q8) is marked by hand: its rubric is the master's marking guide.
@@ -115,6 +115,10 @@ LAB = Lab(
     preload=["ecool", "ecool.faults", "ecool.diagnosis", "ecool.rig", "ecool.profiles",
              "ecool.engine", "ecool.units", "ecool.parameters", "matplotlib",
              "matplotlib.pyplot"],
+    # one short run of the compiled loop (the handout's healthy cruise uses it): every
+    # sandbox inherits its machine code
+    warm="from ecool.profiles import engine_test\nfrom ecool.simulate import simulate\n"
+         "simulate(engine_test(1), t_end=60.0, method='compiled')",
     seed="lab08-faults-residual-7c1e",
     questions=[
         Question(
