@@ -64,7 +64,8 @@ except ImportError:          # the fallback: plain Python, identical arithmetic
     numba = None
 
 __all__ = ["COMPILED", "MAX_STEP", "STATE_NAMES", "OUTPUT_NAMES", "controller_vector",
-           "integrate", "plant_states", "run_metrics", "sample_times", "fan_tables", "set_threads", "threads"]
+           "held_plant", "held_segments", "held_steps", "held_voltage", "integrate",
+           "plant_states", "run_metrics", "sample_times", "fan_tables", "set_threads", "threads"]
 
 COMPILED = numba is not None
 MAX_STEP = 1.0      # s: RK4 step; error against the reference in docs/validation.md
@@ -354,6 +355,17 @@ def _run(segs, t_out, max_step, c, kv, x0, dx, c_omega, c_power, window, out, me
     metrics[3] = acc[4]
     metrics[4] = acc[6]
     metrics[5] = total_steps
+
+
+@_jit()
+def _held_steps(y, t, n, h, seg, c, k, x0, dx, c_omega, c_power):
+    """``n`` RK4 steps of length ``h`` from ``t``, all inside segment ``seg``: the steps of
+    one DAQ tick of :class:`ecool.rig.TestCell` (``k``: :func:`held_voltage`)."""
+    for i in range(n):
+        t_i = t + i * h
+        y = _rk4(y, _rhs_at(y, t_i, seg, c, k, x0, dx, c_omega, c_power), t_i, h, seg, c, k,
+                 x0, dx, c_omega, c_power)
+    return y
 
 
 @_jit(parallel=True)
@@ -652,6 +664,105 @@ def run_metrics(profile, controllers, window, *, params=None, t_end=None, dt_out
     _run_many(segs, t_out, h, c, ks, x0, dx, c_omega, c_power,
               np.asarray(window, dtype=float), metrics)
     return metrics
+
+
+# --- the test cell's steps (ecool.rig) -------------------------------------------------------
+
+_STOPPED_FAN = np.zeros((1, 4))
+_STOPPED_FAN.setflags(write=False)     # read-only like fan_tables': one compiled signature
+
+
+def held_voltage(volts):
+    """The kernel's controller tuple for a valve voltage held by the D/A: the P-only law with
+    zero gain and bias ``volts``, without output limits (the caller clips its writes).
+
+    Parameters
+    ----------
+    volts : float
+        Valve voltage [V].
+
+    Returns
+    -------
+    tuple of float
+        The converted controller tuple ``_rk4`` takes (module notes).
+    """
+    return (0.0, 0.0, 0.0, 0.0, 1.0, -math.inf, math.inf, 0.0, float(volts))
+
+
+def held_plant(params, t_ref, *, stuck_opening=None, fan_stopped=False):
+    """The kernel's plant tuple and fan tables, healthy or with a plant fault of
+    ``ecool.faults``.
+
+    Parameters
+    ----------
+    params : PlantParameters
+    t_ref : float
+        Set point [K] (the kernel's error states use it; a held voltage does not).
+    stuck_opening : float, optional
+        The valve stuck at this fraction of the flow [-]: eq. (2.3) with its band moved to
+        ``-inf``, so that ``phi`` is the stuck value whatever the play output.
+    fan_stopped : bool
+        The fan at rest and drawing no hydraulic power: fan tables of zeros.
+
+    Returns
+    -------
+    c : tuple of float
+        The plant tuple (module notes).
+    tables : tuple
+        ``(x0, dx, omega_coef, power_coef)`` as :func:`fan_tables`.
+    """
+    c = _plant_tuple(params, t_ref)
+    if stuck_opening is not None:
+        c = c[:6] + (-math.inf, -math.inf, float(stuck_opening)) + c[9:]
+    tables = (0.0, 1.0, _STOPPED_FAN, _STOPPED_FAN) if fan_stopped else fan_tables(params)
+    return c, tables
+
+
+def held_segments(profile, params):
+    """The profile's segments as kernel rows, the last one held for ever (a test cell runs
+    as long as it is advanced).
+
+    Parameters
+    ----------
+    profile : Profile
+    params : PlantParameters
+
+    Returns
+    -------
+    list of tuple
+        One ``(t0, t1, Q_in(t0), dQ_in/dt, m_c(t0), dm_c/dt, V(t0), dV/dt)`` per segment of
+        ``profile.segments(math.inf)``.
+    """
+    return [tuple(float(x) for x in row) for row in _segments(profile, math.inf, params, 0.0)]
+
+
+def held_steps(y, t, n, h, seg, plant, volts):
+    """``n`` RK4 steps of length ``h`` from ``t`` inside one segment, the voltage held.
+
+    Parameters
+    ----------
+    y : tuple of float
+        The kernel's 9-state tuple (:data:`STATE_NAMES`).
+    t : float
+        Start [s].
+    n : int
+        Number of steps.
+    h : float
+        Step [s].
+    seg : tuple of float
+        A row of :func:`held_segments` that covers ``[t, t + n h]``.
+    plant : tuple
+        ``(c, tables)`` of :func:`held_plant`.
+    volts : tuple of float
+        :func:`held_voltage` of the valve voltage.
+
+    Returns
+    -------
+    tuple of float
+        The state at ``t + n h``.
+    """
+    c, (x0, dx, c_omega, c_power) = plant
+    return _held_steps(y, float(t), int(n), float(h), seg, c, volts, x0, dx, c_omega, c_power)
 
 
 def set_threads(n):

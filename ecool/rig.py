@@ -28,6 +28,7 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
+from . import fastloop
 from .controllers import PID
 from .csvfile import write_csv
 from .engine import coolant_flow, heat_input
@@ -73,6 +74,8 @@ X2 and X6 (chosen here). The block probes stand for the model's lumped ``T_e``."
 _SPEEDS = ("fan_rpm", "engine_rpm")
 _PRESSURES = ("P_A", "P_B", "P_S", "P_T")
 _ENGINE_PROBES = ("T_LF", "T_LR", "T_RF", "T_RR")
+_METHODS = (None, "compiled", "python")
+_EPS_T = 1e-9       # s: two times this close are one instant (no integration piece between)
 
 
 @dataclass(frozen=True)
@@ -178,16 +181,30 @@ class TestCell:
     fault : Fault, optional
         A failure from its onset on (``ecool.faults``): a thermostat or fan fault changes
         the plant, a sensor fault the readings. Its onset must fall within the profile.
+    method : {None, 'compiled', 'python'}
+        How the plant is integrated: ``'compiled'`` through the RK4 step of
+        :mod:`ecool.fastloop` (numba; plain Python without it), which runs the plant without
+        transport cells, healthy or faulty; ``'python'`` through ``Plant.derivatives``, the
+        reference, which runs every plant; ``None`` (default) the compiled step where it runs,
+        else the reference. Both take the same steps: their readings agree to round-off.
+
+    Raises
+    ------
+    RigError
+        For a bad ``speedup``, ``seed`` or ``method``, or ``'compiled'`` with transport cells.
 
     Notes
     -----
     The plant is the reduced-fidelity two-node model. Between ticks of the DAQ (one
     multiplexer slot, or 0.25 s without the multiplexer) it is integrated with classical
     Runge-Kutta steps no longer than a third of its fastest time constant, the valve voltage
-    held (a zero-order hold, as the D/A holds it). A plant fault acts in every Runge-Kutta
-    stage at or after its onset, so the step that ends at the onset sees it in its last stage:
-    after a thermostat stuck open, ``T_e`` differs from the adaptive path by some 15 mK,
-    decaying (``tests/test_faults.py``).
+    held (a zero-order hold, as the D/A holds it). The steps are cut at every time the plant
+    jumps: the profile's breakpoints (an engine-speed step of Table A.2) and a plant fault's
+    onset. A piece of a tick on either side of such a time is integrated in its own steps
+    with that side's inputs and plant, so that no Runge-Kutta stage sees the other side (the
+    state is continuous there, its derivative is not): the step that ends at a fault's onset
+    runs the healthy plant, the first after it the faulty one, as the adaptive path of
+    ``ecool.simulate`` splits there.
 
     Examples
     --------
@@ -200,12 +217,17 @@ class TestCell:
     __test__ = False     # a class named Test*, not a test: pytest must not collect it
 
     def __init__(self, profile=None, *, params=None, chain=None, seed=0, speedup=None,
-                 delay_cells=0, fault=None):
+                 delay_cells=0, fault=None, method=None):
         if speedup is not None and (isinstance(speedup, bool) or not isinstance(
                 speedup, (int, float)) or not math.isfinite(speedup) or speedup <= 0):
             raise RigError(f"speedup must be None or a finite number > 0; got {speedup!r}")
         if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
             raise RigError(f"seed must be a whole number >= 0; got {seed!r}")
+        if method not in _METHODS:
+            raise RigError(f"method must be None, 'compiled' or 'python'; got {method!r}")
+        if method == "compiled" and delay_cells:
+            raise RigError("method='compiled' runs the plant without transport cells; "
+                           f"got delay_cells={delay_cells!r} (use method=None or 'python')")
         self.profile = profile if profile is not None else engine_test(1)
         self.chain = chain if chain is not None else MeasurementChain()
         self.speedup = speedup
@@ -213,11 +235,15 @@ class TestCell:
         self.fault = fault
         if fault is not None:
             fault.check_run(float(self.profile.t[0]), self.profile.t_end)
+        healthy = Plant(params, "reduced", delay_cells)
+        self._onset = None
+        self._healthy = None          # the plant before a plant fault's onset
         if fault is not None and fault.kind in PLANT_KINDS:
             self.plant = FaultyPlant(fault, float(self.profile.t[0]), params, "reduced",
                                      delay_cells)
+            self._onset, self._healthy = fault.onset, healthy
         else:
-            self.plant = Plant(params, "reduced", delay_cells)
+            self.plant = healthy
         self._sensor_faults = SensorFaults(fault, self.seed, self.chain.span_K[1])
         self._rng = np.random.default_rng(self.seed)
         p = self.plant.params
@@ -226,14 +252,20 @@ class TestCell:
         self._y = self.plant.initial_state()
         pieces = self.profile.segments(math.inf)
         self._pieces = ([piece[0] for piece in pieces], pieces)
+        # times where the plant's inputs or the plant itself jump: no RK4 step straddles them
+        self._breaks = sorted(set(self._pieces[0][1:]) | (
+            set() if self._onset is None else {self._onset}))
         self.time = float(self.profile.t[0])
         self._v_f = 0.0
-        self._line_pressures = line_pressures(0.0)
+        self._kernel = None if method == "python" or delay_cells else self._build_kernel()
+        self._volts = fastloop.held_voltage(0.0)
+        self._line_table = (None, None)      # (voltage, P_A and P_B there): one entry
         self._scan = 0
         self._lagged = {name: p.T_inf for name in MUX_INPUTS}
         self._held = {name: self._convert(p.T_inf) for name in MUX_INPUTS}
         self._speeds = {name: 0.0 for name in _SPEEDS}
-        self._pressures = {name: 0.0 for name in _PRESSURES}
+        self._pressure_noise = dict.fromkeys(_PRESSURES, 0.0)
+        self._sampled_volts = 0.0
         self.history = []
         self._wall0 = None
         self._sample(all_inputs=True)
@@ -310,7 +342,7 @@ class TestCell:
         v_max = self.plant.params.V_max
         self._v_f = float(_quantise(min(max(float(volts), 0.0), v_max), -10.0, 10.0,
                                     self.chain.dac_bits))
-        self._line_pressures = line_pressures(self._v_f)   # the Appendix E table, once per write
+        self._volts = fastloop.held_voltage(self._v_f)
         self._record("V_f", self._v_f, "write")
 
     # --- sensors ------------------------------------------------------------------------
@@ -331,12 +363,26 @@ class TestCell:
             value = self._held[channel]
         elif channel in self._speeds:
             value = self._speeds[channel]
-        elif channel in self._pressures:
-            value = self._pressures[channel]
+        elif channel in self._pressure_noise:
+            value = self._pressure(channel)
         else:
             value = self._m_rad
         self._record(channel, value, "read")
         return value
+
+    def _pressure(self, channel):
+        """A pressure reading: the value at the last DAQ tick plus that tick's noise. The
+        Appendix E table is interpolated at a read, not at every tick or write (a control
+        loop writes the valve every period and seldom reads a pressure)."""
+        p = self.plant.params
+        if channel in ("P_A", "P_B"):
+            volts = self._sampled_volts
+            if self._line_table[0] != volts:
+                self._line_table = (volts, line_pressures(volts))
+            value = self._line_table[1][channel == "P_B"]
+        else:
+            value = p.P_s if channel == "P_S" else p.P_t
+        return value + self._pressure_noise[channel]
 
     def truth(self):
         """The plant's own values now (not recorded): ``T_e``, ``T_r``, ``phi``, ``omega_fan``."""
@@ -372,39 +418,89 @@ class TestCell:
                           / self.plant._c_cells)
         return 1.0 / (3.0 * fastest)
 
-    def _inputs(self, t):
-        """Engine speed [rad/s] and ram air [m/s] at ``t``, right-continuous at steps."""
-        starts, pieces = self._pieces
-        k = max(bisect.bisect_right(starts, t) - 1, 0)
-        t0, t1, w0, w1, v0, v1 = pieces[k]
+    def _build_kernel(self):
+        """The compiled step's segment rows and plant tuples: healthy, and faulty after a
+        plant fault's onset (``ecool.fastloop.held_plant``)."""
+        p, t_ref, fault = self.plant.params, self.profile.t_ref, self.fault
+        faulty = None
+        if self._onset is not None:
+            stuck = fault.opening if fault.kind == "thermostat_stuck" else None
+            faulty = fastloop.held_plant(p, t_ref, stuck_opening=stuck,
+                                         fan_stopped=fault.kind == "fan_stopped")
+        return (fastloop.held_segments(self.profile, p), fastloop.held_plant(p, t_ref), faulty,
+                self.plant.index["E_hyd"], self.plant.index.get("t_clock"))
+
+    def _inputs(self, t, piece=None):
+        """Engine speed [rad/s] and ram air [m/s] at ``t``, right-continuous at steps; on
+        the profile's ``piece`` if given (a left limit at its end)."""
+        if piece is None:
+            starts, pieces = self._pieces
+            piece = pieces[max(bisect.bisect_right(starts, t) - 1, 0)]
+        t0, t1, w0, w1, v0, v1 = piece
         frac = min(max((t - t0) / (t1 - t0), 0.0), 1.0)
         return w0 + (w1 - w0) * frac, v0 + (v1 - v0) * frac
 
-    def _rate(self, t, y):
-        w, v = self._inputs(t)
-        p = self.plant.params
-        return self.plant.derivatives(y, self._v_f, heat_input(w, p), coolant_flow(w, p), v)
+    def _rate(self, plant, piece, t, y):
+        w, v = self._inputs(t, piece)
+        p = plant.params
+        dy = plant.derivatives(y, self._v_f, heat_input(w, p), coolant_flow(w, p), v)
+        # the healthy plant before a fault's onset has no clock state: the clock runs on
+        return dy if len(dy) == len(y) else np.append(dy, 1.0)
 
     def _integrate(self, dt):
-        """Classical RK4 over ``dt`` with the voltage held, in steps of at most ``self._h``."""
-        n = max(1, math.ceil(dt / self._h - 1e-9))
-        h = dt / n
-        t, y = self.time, self._y
-        for _ in range(n):
-            k1 = self._rate(t, y)
-            k2 = self._rate(t + h / 2, y + h / 2 * k1)
-            k3 = self._rate(t + h / 2, y + h / 2 * k2)
-            k4 = self._rate(t + h, y + h * k3)
-            y = y + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
-            t += h
-        self.time, self._y = t, y
+        """RK4 over ``dt`` with the voltage held, in steps of at most ``self._h``, in pieces
+        cut at the breakpoints and the fault onset inside (class notes)."""
+        t_end = self.time + dt
+        start = self.time
+        breaks = self._breaks
+        k = bisect.bisect_right(breaks, start + _EPS_T)
+        while True:
+            end = breaks[k] if k < len(breaks) and breaks[k] < t_end - _EPS_T else t_end
+            n = max(1, math.ceil((end - start) / self._h - 1e-9))
+            self._y = self._steps(start, end, n)
+            if end == t_end:
+                break
+            start, k = end, k + 1
+        self.time = t_end
         tau = self.chain.lag_s
         true = self._true_temperatures()
+        if not tau:
+            self._lagged.update(true)
+            return
+        gain = 1 - math.exp(-dt / tau)   # exact first-order response to the (slow) temperature
+        lagged = self._lagged
         for name in MUX_INPUTS:
-            if tau:   # exact first-order response to the (slow) temperature over the step
-                self._lagged[name] += (true[name] - self._lagged[name]) * (1 - math.exp(-dt / tau))
-            else:
-                self._lagged[name] = true[name]
+            lagged[name] += (true[name] - lagged[name]) * gain
+
+    def _steps(self, start, end, n):
+        """The state after ``n`` equal RK4 steps from ``start`` to ``end``, a piece that lies
+        within one profile segment and on one side of a fault's onset."""
+        mid = 0.5 * (start + end)
+        starts, pieces = self._pieces
+        k = max(bisect.bisect_right(starts, mid) - 1, 0)
+        faulty = self._onset is not None and mid >= self._onset
+        h = (end - start) / n
+        y = self._y
+        if self._kernel is None:
+            plant = self.plant if faulty or self._healthy is None else self._healthy
+            for i in range(n):
+                t = start + i * h
+                k1 = self._rate(plant, pieces[k], t, y)
+                k2 = self._rate(plant, pieces[k], t + h / 2, y + h / 2 * k1)
+                k3 = self._rate(plant, pieces[k], t + h / 2, y + h / 2 * k2)
+                k4 = self._rate(plant, pieces[k], t + h, y + h * k3)
+                y = y + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+            return y
+        rows, healthy, broken, e_hyd, clock = self._kernel
+        state = fastloop.held_steps((y[0], y[1], y[2], y[3], 0.0, 0.0, y[e_hyd], 0.0, 0.0),
+                                    start, n, h, rows[k], broken if faulty else healthy,
+                                    self._volts)
+        y = y.copy()
+        y[:4] = state[:4]
+        y[e_hyd] = state[6]
+        if clock is not None:
+            y[clock] = end
+        return y
 
     def _true_temperatures(self):
         y, p = self._y, self.plant.params
@@ -438,15 +534,17 @@ class TestCell:
                 self._held[name] = self._convert(self._lagged[name])
         w, _ = self._inputs(self.time)
         omega_fan, _ = self.plant.fan_state(self._y, self._v_f)
-        for name, value in (("fan_rpm", rad_s_to_rpm(max(omega_fan, 0.0))),
-                            ("engine_rpm", rad_s_to_rpm(w))):
-            dropped = c.dropout_rate and self._rng.random() < c.dropout_rate
-            self._speeds[name] = math.inf if dropped else value
+        # One draw of the generator per channel, in the order fan, engine, P_A, P_B, P_S, P_T;
+        # drawn as arrays, which give the same numbers as scalar draws in turn.
+        draws = self._rng.random(2) if c.dropout_rate else (1.0, 1.0)
+        for name, value, draw in (("fan_rpm", rad_s_to_rpm(max(omega_fan, 0.0)), draws[0]),
+                                  ("engine_rpm", rad_s_to_rpm(w), draws[1])):
+            self._speeds[name] = math.inf if draw < c.dropout_rate else value
         self._speeds["fan_rpm"] = self._sensor_faults.speed(self._speeds["fan_rpm"], self.time)
-        p_a, p_b = self._line_pressures
-        for name, value in (("P_A", p_a), ("P_B", p_b), ("P_S", p.P_s), ("P_T", p.P_t)):
-            noise = c.pressure_noise_Pa * self._rng.standard_normal() if c.pressure_noise_Pa else 0.0
-            self._pressures[name] = value + noise
+        if c.pressure_noise_Pa:
+            noise = (c.pressure_noise_Pa * self._rng.standard_normal(len(_PRESSURES))).tolist()
+            self._pressure_noise = dict(zip(_PRESSURES, noise))
+        self._sampled_volts = self._v_f
         self._m_rad = coolant_flow(w, p) * self.plant.valve_opening(self._y)
 
 
