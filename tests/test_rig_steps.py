@@ -1,0 +1,109 @@
+"""How the test cell (ecool.rig) steps its plant: the compiled step against the reference, the
+cuts at a fault's onset and at a profile's steps, and the random stream of the readings.
+
+References are independent of the path under test: the cell's ``method='python'`` path runs
+``Plant.derivatives`` (the plant's own right-hand side, not the compiled kernel's); the adaptive
+simulator (``ecool.simulate``) splits its integration at every breakpoint and at a fault's onset;
+the random stream is redrawn here from a generator seeded as the cell's, in the order the class
+documents.
+"""
+
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+
+from ecool import POnly, Profile, TABLE_A1_PID, engine_test, simulate
+from ecool.faults import Fault
+from ecool.rig import CHANNELS, MeasurementChain, RigError, TestCell, closed_loop
+from ecool.units import rpm_to_rad_s
+
+IDEAL = MeasurementChain.ideal()
+SET_POINT = engine_test(1).t_ref
+# A step of the engine speed off the DAQ's 0.25 s grid, inside a tick, after a warm-up at
+# 2500 rpm, fast enough that the thermostat opens (at 275 s) and the fan runs in a short run.
+OFF_GRID = Profile(np.array([0.0, 330.1, 330.1]),
+                   np.array([rpm_to_rad_s(2500.0), rpm_to_rad_s(2500.0), rpm_to_rad_s(1200.0)]),
+                   np.zeros(3), SET_POINT, 480.0, "2500 rpm, 1200 rpm from 330.1 s")
+
+FAULTS = [None, Fault("thermostat_stuck", 300.05, opening=0.9), Fault("fan_stopped", 360.1),
+          Fault("thermostat_stuck", 280.0, opening=0.0)]
+
+
+def open_loop(cell, volts, t_end, step=1.0):
+    """The truth ``T_e`` [K] every ``step`` s at a held voltage, with every channel read."""
+    cell.V_f = volts
+    truth = []
+    for _ in cell.clock(t_end, step):
+        truth.append(cell.truth()["T_e"])
+        for name in CHANNELS:
+            cell.read(name)
+    return np.array(truth)
+
+
+@pytest.mark.parametrize("fault", FAULTS, ids=lambda f: f.kind if f else "healthy")
+def test_compiled_step_reads_what_the_reference_path_reads(fault):
+    cells = {m: TestCell(OFF_GRID, seed=4, fault=fault, method=m) for m in ("compiled", "python")}
+    for cell in cells.values():
+        log = closed_loop(cell, TABLE_A1_PID, t_end=480.0)
+        assert np.max(log["phi"]) > 0 and np.max(log["V_f_V"]) > 1.0   # valve and fan moved
+    compiled, python = (cells[m].history for m in ("compiled", "python"))
+    assert [row[:3] for row in compiled] == [row[:3] for row in python]
+    a, b = (np.array([row[3] for row in h]) for h in (compiled, python))
+    assert np.array_equal(np.isinf(a), np.isinf(b))                # the same dropouts
+    finite = np.isfinite(a)
+    # round-off of the plant's own arithmetic: readings up to MPa (pressures) and 1e4 rpm
+    np.testing.assert_allclose(a[finite], b[finite], rtol=1e-11, atol=1e-9)
+    for name in ("T_e", "T_r", "phi"):
+        assert cells["compiled"].truth()[name] == pytest.approx(
+            cells["python"].truth()[name], rel=1e-12, abs=1e-12)
+
+
+@pytest.mark.parametrize("onset", [200.0, 200.1])
+def test_the_step_ending_at_a_fault_onset_does_not_see_the_fault(onset):
+    # the adaptive path splits at the onset (tests/test_faults.py); a step of the cell that
+    # saw the open valve in its last stage was 15-20 mK off after the onset
+    fault = Fault("thermostat_stuck", onset, opening=0.9)
+    ref = simulate(engine_test(1), POnly(kp=0.0, bias=4.0), t_end=300.0, rtol=1e-10, fault=fault)
+    cell = TestCell(chain=IDEAL, fault=fault)
+    error = np.abs(open_loop(cell, 4.0, 300.0) - ref["T_e_K"])
+    assert cell.truth()["phi"] == 0.9
+    # RK4 at 0.25 s on this plant: a few microkelvin once the valve is open (1.4 uK measured)
+    assert np.max(error) < 2e-5
+
+
+def test_an_engine_step_inside_a_tick_is_a_step_boundary():
+    ref = simulate(OFF_GRID, POnly(kp=0.0, bias=3.0), t_end=480.0, rtol=1e-10)
+    error = np.abs(open_loop(TestCell(OFF_GRID, chain=IDEAL), 3.0, 480.0) - ref["T_e_K"])
+    # the error RK4 makes where the thermostat opens (its corner, 275 s: 0.35 mK measured)
+    # carries on; the step at 330.1 s adds none in the next 15 s (one straddling it: 9 mK)
+    assert np.max(error) < 1e-3
+    assert np.max(error[331:346]) < error[330] + 1e-6
+
+
+def test_method_is_checked_and_transport_cells_take_the_reference_path():
+    with pytest.raises(RigError, match="method must be None, 'compiled' or 'python'"):
+        TestCell(method="fast")
+    with pytest.raises(RigError, match="runs the plant without transport cells"):
+        TestCell(delay_cells=4, method="compiled")
+    auto, python = (TestCell(seed=2, delay_cells=4, method=m) for m in (None, "python"))
+    assert open_loop(auto, 5.0, 60.0).tolist() == open_loop(python, 5.0, 60.0).tolist()
+    assert auto.history == python.history
+
+
+def test_readings_draw_the_generator_in_the_documented_order():
+    # no probe noise: the draws are the dropouts (fan, engine) and the four pressures' noise,
+    # one of each per DAQ tick, the first tick at the cell's start
+    chain = dataclasses.replace(IDEAL, dropout_rate=0.3, pressure_noise_Pa=1e4)
+    cell = TestCell(chain=chain, seed=12)
+    cell.V_f = 2.0
+    rows = [(cell.fan_rpm, cell.engine_rpm, cell.P_S, cell.P_T) for _ in cell.clock(10.0, 0.25)]
+    rng = np.random.default_rng(12)
+    p = cell.plant.params
+    for fan, engine, p_s, p_t in rows:
+        lost = [rng.random() < 0.3 for _ in range(2)]
+        noise = [1e4 * rng.standard_normal() for _ in range(4)]
+        assert [math.isinf(fan), math.isinf(engine)] == lost
+        assert (p_s, p_t) == (p.P_s + noise[2], p.P_t + noise[3])
+    assert len(rows) == 41
