@@ -1,9 +1,10 @@
 """Exercises of Lab 5, system identification on the test cell: what is graded, against what.
 
 Every expected value comes from ``ecool.identification`` (the reference methods the students
-re-write, so each is forbidden in the question that asks for it) or, for the one number read
-off the lab's own rig log, from the master. Logs come from ``ecool.rig.TestCell`` with fixed
-seeds; synthetic inputs are seeded too. Times in seconds [s], temperatures in kelvin [K],
+re-write, so each is forbidden in the question that asks for it), the one number read off the
+lab's own rig log (q8) too: the log is rebuilt here as the master builds it, so that loading
+the lab does not run the master. Logs come from ``ecool.rig.TestCell`` with fixed seeds;
+synthetic inputs are seeded too. Times in seconds [s], temperatures in kelvin [K],
 speeds in rpm, heat in watts [W]. The written answer of Part E (q9) is marked by hand: its
 rubric is the master's marking guide.
 """
@@ -13,8 +14,11 @@ import math
 import numpy as np
 
 from ecool import identification
+from ecool.engine import heat_input
+from ecool.parameters import PlantParameters
 from ecool.profiles import engine_test
 from ecool.rig import MeasurementChain, TestCell
+from ecool.units import rpm_to_rad_s
 from grader.compare import Array, Scalar
 from grader.exercise import Case, Draw, Lab, Question
 from grader.manual import Manual, Rubric
@@ -102,6 +106,21 @@ def ref_fit_two_point(t, y, du):
 def ref_pade_den(theta, order):
     """Monic denominator of the Padé approximant of exp(-theta s), through ecool."""
     return identification.pade(theta, order)[1]
+
+
+def ref_rig_capacity():
+    """C_e [J/K] from the rig log of Part E, through ecool: test 1's idle on the default chain
+    (seed 2012), ``T_e`` read once a second to 700 s, fitted over 60-700 s with ``Q_in`` at
+    the idle 883 rpm (the master's cells of Part E)."""
+    cell = TestCell(engine_test(1), seed=2012)
+    t, t_e = [], []
+    for now in cell.clock(700.0, 1.0):
+        t.append(now)
+        t_e.append(cell.T_e)
+    t, t_e = np.array(t), np.array(t_e)
+    inside = (t >= 60.0) & (t <= 700.0)
+    return identification.capacity_from_warmup(t[inside], t_e[inside],
+                                               heat_input(rpm_to_rad_s(883.0), PlantParameters()))
 
 
 def ref_refresh_times(t, x):
@@ -228,7 +247,7 @@ LAB = Lab(
                  "its slope",
             stub="return C_e [J/K]"),
         Question(
-            "q8", function="C_E_RIG", points=1, kind="variable", reference="master",
+            "q8", function="C_E_RIG", points=1, kind="variable", reference=ref_rig_capacity,
             compare=Scalar(rtol=0.0, atol=300.0), forbid=FORBID,
             equivalent=dict.fromkeys(
                 ["compare: w_t >= 60.0 -> w_t > 60.0", "compare: w_t <= 700.0 -> w_t < 700.0"]
