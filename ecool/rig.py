@@ -536,14 +536,15 @@ class TestCell:
         omega_fan, _ = self.plant.fan_state(self._y, self._v_f)
         # One draw of the generator per channel, in the order fan, engine, P_A, P_B, P_S, P_T;
         # drawn as arrays, which give the same numbers as scalar draws in turn.
-        draws = self._rng.random(2) if c.dropout_rate else (1.0, 1.0)
+        draws = self._rng.random(2).tolist() if c.dropout_rate else (1.0, 1.0)
         for name, value, draw in (("fan_rpm", rad_s_to_rpm(max(omega_fan, 0.0)), draws[0]),
                                   ("engine_rpm", rad_s_to_rpm(w), draws[1])):
             self._speeds[name] = math.inf if draw < c.dropout_rate else value
         self._speeds["fan_rpm"] = self._sensor_faults.speed(self._speeds["fan_rpm"], self.time)
         if c.pressure_noise_Pa:
-            noise = (c.pressure_noise_Pa * self._rng.standard_normal(len(_PRESSURES))).tolist()
-            self._pressure_noise = dict(zip(_PRESSURES, noise))
+            sigma = c.pressure_noise_Pa
+            self._pressure_noise = dict(zip(_PRESSURES, [
+                sigma * x for x in self._rng.standard_normal(len(_PRESSURES)).tolist()]))
         self._sampled_volts = self._v_f
         self._m_rad = coolant_flow(w, p) * self.plant.valve_opening(self._y)
 
