@@ -3,7 +3,7 @@
 The adaptive, event-exact path of :func:`ecool.simulate.simulate` is the reference. This
 module integrates the same equations for the reduced, two-node plant of the thesis
 configuration, for sweeps over thousands of controllers and for sliders that re-simulate at
-once. State ``(T_e, T_r, T_w, T_p, E_in, E_out, E_hyd, I_e, e_filt)``, the layout of
+once; its step also takes the DAQ ticks of :class:`ecool.rig.TestCell` (``held_*`` below). State ``(T_e, T_r, T_w, T_p, E_in, E_out, E_hyd, I_e, e_filt)``, the layout of
 :class:`ecool.plant.Plant` followed by the PID's states:
 
 * engine, eq. (2.1): :math:`C_e \\dot T_e = Q_{in} - c_{pc} \\dot m_c \\phi (T_e - T_r)`;
