@@ -57,6 +57,12 @@ def test_capacity_from_the_rig_log_is_table_2_2(master):
     assert master["C_E_RIG"] == pytest.approx(54e3, rel=0.01)
 
 
+def test_q8_reference_rebuilds_the_masters_log(master, loaded):
+    # exercises.py rebuilds Part E's log so that loading the lab does not run the master: the
+    # same seed and reads give the same log, and ecool's fit the master's own value
+    assert loaded.references["q8"]() == pytest.approx(master["C_E_RIG"], rel=1e-12)
+
+
 def test_the_rig_delay_is_the_order_of_section_2_5(master):
     assert 120.0 < master["delay"] < 260.0
 
