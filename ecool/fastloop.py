@@ -742,7 +742,7 @@ def held_steps(y, t, n, h, seg, plant, volts):
     Parameters
     ----------
     y : tuple of float
-        The kernel's 9-state tuple (:data:`STATE_NAMES`).
+        The kernel's 9-state tuple (``STATE_NAMES``).
     t : float
         Start [s].
     n : int
