@@ -220,9 +220,10 @@ def test_plant_fault_on_the_test_cell_matches_the_simulator():
     assert cell.truth()["phi"] == 0.9
     error = np.abs(np.array(truth) - ref["T_e_K"])
     assert np.max(error[:200]) < 5e-3                   # the cell's accuracy (tests/test_rig.py)
-    # the RK4 step ending at the onset sees the open valve in its last stage: h/6 of the jump
-    # in dT_e/dt (about 0.4 K/s here) over h = 0.25 s, some 15 mK, decaying after
-    assert np.max(error) < 0.02 and error[-1] < 5e-3
+    # the cell's steps are cut at the onset: a step that ended there would see the open valve
+    # in its last stage, h/6 of the jump in dT_e/dt (about 0.4 K/s here) over h = 0.25 s, some
+    # 15 mK; cut, what is left after the onset is RK4's own error (a few uK)
+    assert np.max(error) < 1e-4 and error[-1] < 1e-5
 
 
 def test_test_cell_refuses_an_onset_outside_its_profile():
