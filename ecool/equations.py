@@ -49,6 +49,8 @@ IMPLEMENTATIONS = {
 
 CITING_ONLY = {
     "ecool.linearize.operating_point": "calls thermostat.opening inside the thermal balance",
+    "ecool.fastloop.held_plant": "the compiled kernel's parameter tuple; a stuck valve is "
+                                 "eq. (2.3)'s band moved to -inf, evaluated in the kernel",
     "ecool.radiator.capacity_rates": "C = m_dot cp and C_r, the inputs of eq. (2.5)-(2.6)",
     "ecool.radiator.effectiveness_from_heat_rate": "the inverse of eq. (2.4)-(2.5): eps from q",
     "ecool.radiator.outlet_temperatures": "each stream's own energy balance, given q",

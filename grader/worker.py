@@ -70,35 +70,49 @@ _NUMPY_SCALARS = frozenset(t for t in np.sctypeDict.values() if _isinstance(t, t
 _DTYPES = {"<f8": np.float64, "<i8": np.int64, "|b1": np.bool_}
 _FORMAT = {"b": ("|b1", np.bool_), "i": ("<i8", "<i8"), "u": ("<i8", "<i8"), "f": ("<f8", "<f8")}
 _MAX_ITEMS = 2_000_000
+# Elements of lists, tuples and dicts in one whole value: each becomes a Python object on
+# the wire, some 1.5 us and 200 bytes to encode, so a value is cut at a hundred thousand
+# (0.15 s of CPU per case) rather than at the two million numbers an array may hold.
+_MAX_OBJECTS = 100_000
 
 
 def _unsup(name):
     return {"t": "unsup", "type": name[:200]}
 
 
-def _encode_array(arr):
+def _encode_array(arr, budget):
     base = _view(arr, _ndarray)
     kind = base.dtype.kind
     if kind not in _FORMAT:
         return _unsup(f"array of dtype {base.dtype}")
-    if base.size > _MAX_ITEMS:
+    budget[1] -= base.size
+    if budget[1] < 0:
         return _unsup("array too large")
     tag, dtype = _FORMAT[kind]
     data = _b64(_tobytes(_astype(base, dtype)), newline=False).decode("ascii")
     return {"t": "array", "dtype": tag, "shape": _list(base.shape), "data": data}
 
 
-def _encode_seq(items, depth):
+def _encode_seq(items, depth, budget):
     out = []
     for item in items:
-        if _len(out) >= _MAX_ITEMS:
+        budget[0] -= 1
+        budget[1] -= 1
+        if budget[0] < 0 or budget[1] < 0:
             return _unsup("sequence too long")
-        out.append(encode_answer(item, depth + 1))
+        out.append(encode_answer(item, depth + 1, budget))
     return {"t": "list", "v": out}
 
 
-def encode_answer(value, depth=0):
+def encode_answer(value, depth=0, budget=None):
     """Encode a student's value without calling any of the student's methods.
+
+    The whole value may hold at most ``_MAX_OBJECTS`` elements of lists, tuples and dicts,
+    and ``_MAX_ITEMS`` elements in all, arrays' included (as the parent's decoder counts
+    them), each counted over every level: a list of a thousand
+    references to one list of a thousand rows of a thousand numbers is refused within a
+    second, instead of walked (a billion leaves) until the question's time or memory runs
+    out, whichever first (a timeout on a loaded machine, a crash on a quiet one).
 
     Parameters
     ----------
@@ -106,6 +120,9 @@ def encode_answer(value, depth=0):
         What the student's function returned.
     depth : int
         Current nesting depth.
+    budget : list of int, optional
+        ``[container elements, elements in all]`` still allowed, shared by the levels of
+        one value.
 
     Returns
     -------
@@ -113,6 +130,7 @@ def encode_answer(value, depth=0):
         Tagged data (see :mod:`grader.protocol`); unknown types become ``unsup``.
     """
     t = _type(value)
+    budget = [_MAX_OBJECTS, _MAX_ITEMS] if budget is None else budget
     if depth > 8:
         return _unsup("nesting too deep")
     if value is None:
@@ -131,7 +149,7 @@ def encode_answer(value, depth=0):
     if _isinstance(value, _str):
         return {"t": "str", "v": _str_of(value)[:100_000]}
     if _isinstance(value, _ndarray):
-        return _encode_array(value)
+        return _encode_array(value, budget)
     if t in _NUMPY_SCALARS:
         kind = value.dtype.kind
         if kind == "b":
@@ -142,15 +160,19 @@ def encode_answer(value, depth=0):
             return {"t": "float", "v": _float_hex(_float(value))}
         return _unsup(f"numpy {value.dtype}")
     if _isinstance(value, _list):
-        return _encode_seq(_list_iter(value), depth)
+        return _encode_seq(_list_iter(value), depth, budget)
     if _isinstance(value, _tuple):
-        return _encode_seq(_tuple_iter(value), depth)
+        return _encode_seq(_tuple_iter(value), depth, budget)
     if t is _dict:
         pairs = []
         for key, item in _dict_items(value):
             if _type(key) is not _str:
                 return _unsup("dict with non-string keys")
-            pairs.append([key, encode_answer(item, depth + 1)])
+            budget[0] -= 1
+            budget[1] -= 1
+            if budget[0] < 0 or budget[1] < 0:
+                return _unsup("dict too large")
+            pairs.append([key, encode_answer(item, depth + 1, budget)])
         return {"t": "dict", "v": pairs}
     return _unsup(_type_name(t))
 

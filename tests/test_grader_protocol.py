@@ -68,3 +68,25 @@ def test_malformed_messages_are_rejected(line, match):
 def test_messages_are_single_lines():
     data = encode_message({"op": "x", "s": "a\nb"})
     assert data.count(b"\n") == 1 and decode_message(data) == {"op": "x", "s": "a\nb"}
+
+
+# --- the sandbox's encoder: a whole value's size is bounded over every level ---------------
+
+def test_a_billion_leaf_answer_is_refused_as_a_whole_within_its_budget():
+    from grader.worker import _MAX_OBJECTS, encode_answer
+    row = [0.0] * 1000
+    billion = [[row] * 1000] * 1000            # 10**9 leaves, 3 MB of memory: shared rows
+    assert encode_answer(billion) == {"t": "unsup", "type": "sequence too long"}
+    fits = encode_answer([0.5] * (_MAX_OBJECTS - 1))       # the list and its items: all counted
+    assert fits["t"] == "list" and decode_value(fits)[-1] == 0.5
+    assert encode_answer([0.5] * (_MAX_OBJECTS + 1))["t"] == "unsup"
+
+
+def test_arrays_share_one_element_budget_per_value_as_the_parent_counts_it():
+    from grader.worker import _MAX_ITEMS, encode_answer
+    first = np.zeros(_MAX_ITEMS * 3 // 4)
+    ok = encode_answer([first, np.ones(_MAX_ITEMS // 4 - 2)])      # the list's 2 items count
+    assert [v["t"] for v in ok["v"]] == ["array", "array"]
+    assert decode_value(ok)[1].sum() == _MAX_ITEMS // 4 - 2
+    over = encode_answer([first, np.ones(_MAX_ITEMS // 4 - 1)])
+    assert over["v"][1] == {"t": "unsup", "type": "array too large"}
