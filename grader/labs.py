@@ -226,7 +226,7 @@ def _master_namespace(master, where):
         for i, src in code_cells(master):
             try:
                 exec(compile(src, f"{where} cell {i}", "exec"), ns)
-            except Exception as exc:
+            except (Exception, SystemExit) as exc:     # exit() in a cell is the master's bug too
                 raise AuthoringError(f"{where}, cell {i}: the master solution raised "
                                      f"{type(exc).__name__}: {exc}") from exc
     pyplot = sys.modules.get("matplotlib.pyplot")
@@ -414,6 +414,9 @@ class _MasterJob:
                 self._references[q.name] = _figure_wrapped(q, ref)
         except AuthoringError as exc:
             self._error = exc
+        except BaseException as exc:    # whatever else ends it, a reference never goes missing unnoticed
+            self._error = AuthoringError(f"{master_name}: the master stopped: {type(exc).__name__}: {exc}")
+            raise
         finally:
             self._done.set()
 

@@ -574,6 +574,9 @@ def judge_submission(ran):
     grader.errors.MasterError
         When the master run in the background failed: no submission can be judged.
     """
+    # first, even for a row that needs no reference (an unreadable notebook): once the
+    # master has failed, the batch stores nothing
+    ran.loaded.wait_master()
     started = time.monotonic()
     try:
         result = _judge(ran) if ran.specs is not None else ran.result

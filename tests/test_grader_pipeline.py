@@ -101,3 +101,33 @@ def test_a_background_reference_waits_for_the_master_and_raises_its_error(tmp_pa
         bad.references["q1"](4.0, 1.0)
     with pytest.raises(MasterError, match="ZeroDivisionError"):
         bad.wait_master()
+
+
+def test_no_result_is_stored_when_the_master_fails_not_even_an_unreadable_notebooks(tmp_path, capsys):
+    # an unreadable notebook needs no reference: its row is ready before the master is known,
+    # and must not be written, nor warned about, once the master has failed
+    lab = _lab(tmp_path / "lab", "raise RuntimeError('the rig is unplugged')")
+    subs = _submissions(tmp_path / "subs", bob=WRONG)
+    (tmp_path / "subs" / "amy.ipynb").write_text("{not json")
+    out = tmp_path / "out"
+    assert main(["-q", "grade", lab, subs, "--out", str(out), "--jobs", "2"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == ["grader: master.ipynb, cell 2: the master solution raised RuntimeError: "
+                   "the rig is unplugged"]
+    assert not list((out / "results").glob("*.json"))
+
+
+@pytest.mark.parametrize("exit_call", ["raise SystemExit(3)", "import sys\nsys.exit()"])
+def test_a_master_that_exits_stops_the_batch_naming_its_cell(tmp_path, capsys, exit_call):
+    # SystemExit is no Exception: it must not end the master's thread with no reference
+    # (every row "a grading fault", exit 0), nor end the grader without a word
+    lab = _lab(tmp_path / "lab", exit_call)
+    subs = _submissions(tmp_path / "subs", amy=RIGHT)
+    out = tmp_path / "out"
+    assert main(["-q", "grade", lab, subs, "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("grader: master.ipynb, cell 2: the master solution "
+                                               "raised SystemExit")
+    assert not list((out / "results").glob("*.json"))
+    with pytest.raises(MasterError, match="cell 2: the master solution raised SystemExit"):
+        load_lab(lab, background=True).wait_master()
