@@ -14,7 +14,7 @@ Output folder layout::
     OUT/manual/<q>.html, <q>_marks.csv   answers and marks template of a hand-marked question
 
 A rerun reuses a stored result when its submission hash, lab version and settings
-match, unless ``force``; so a run killed at any moment and rerun yields the same
+match and it is no grading fault (``ungradable``), unless ``force``; so a run killed at any moment and rerun yields the same
 gradebook as an uninterrupted run.
 """
 
@@ -74,7 +74,8 @@ def _reusable(path, sub, loaded, settings):
     same = (old.get("sha256") == sub.sha256 and old.get("lab_version") == loaded.version
             and old.get("settings") == settings.record()
             and old.get("student") == sub.student)
-    return old if same else None
+    # a grading fault (a sandbox that could not start, a run interrupted) is no verdict: regraded
+    return old if same and old.get("status") != "ungradable" else None
 
 
 def _progress(total, enabled):

@@ -376,6 +376,42 @@ def test_a_grading_fault_is_ungradable_never_a_zero(tmp_path):
         (tmp_path / "out" / "feedback" / "amy.md").read_text()
 
 
+def test_a_rerun_regrades_an_ungradable_row_and_reuses_the_others(tmp_path, monkeypatch):
+    # a sandbox that could not start (the fork server killed by a Ctrl-C, a full disk) is no
+    # verdict on the notebook: the rerun the message promises must grade it, without --force
+    from grader import runner
+    from grader.errors import SandboxError
+    lab = tmp_path / "lab"
+    lab.mkdir()
+    (lab / "exercises.py").write_text(
+        "import math\nfrom grader.exercise import Case, Lab, Question\n"
+        "LAB = Lab(name='one', seed='s', questions=[Question('q1', function='root', points=1, "
+        "reference=math.sqrt, public=[Case(4.0)])])\n")
+    master = {"cells": [{"cell_type": "code", "metadata": {}, "outputs": [], "execution_count": None,
+                         "source": "# QUESTION q1\ndef root(x):\n    return x ** 0.5"}],
+              "metadata": {}, "nbformat": 4, "nbformat_minor": 4}
+    (lab / "master.ipynb").write_text(json.dumps(master))
+    subs = tmp_path / "subs"
+    subs.mkdir()
+    for student in ("amy", "bob"):
+        (subs / f"{student}.ipynb").write_text(json.dumps(master))
+    (subs / "bob.ipynb").write_text(json.dumps(
+        {**master, "cells": [dict(master["cells"][0], source=master["cells"][0]["source"] + "  # bob")]}))
+    drive = runner._drive
+
+    def bob_fails(run, specs):
+        if "# bob" in run.cells[0][1]:
+            raise SandboxError("the fork server is gone")
+        return drive(run, specs)
+    monkeypatch.setattr(runner, "_drive", bob_fails)
+    first = grade(str(lab), [str(subs)], out=tmp_path / "out", progress=False)
+    assert [r["status"] for r in first.results] == ["graded", "ungradable"]
+    monkeypatch.setattr(runner, "_drive", drive)
+    again = grade(str(lab), [str(subs)], out=tmp_path / "out", progress=False)
+    assert (again.graded, again.reused) == (1, 1)
+    assert [(r["status"], r["score"]) for r in again.results] == [("graded", 1.0), ("graded", 1.0)]  # 4 ** 0.5 == sqrt(4)
+
+
 def _question_result(score, passed, groups):
     return {"name": "q1", "function": "f", "points": 2.0, "score": score, "reason": "",
             "status": "graded", "forbidden": [],
