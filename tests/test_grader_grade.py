@@ -351,17 +351,23 @@ def test_a_narrative_cell_reaching_a_forbidden_function_costs_only_the_question_
         q: (p, "passed") for q, p in FULL.items() if q != "q1"}
 
 
-def test_a_grading_fault_is_ungradable_never_a_zero(tmp_path):
-    lab = tmp_path / "lab"
+def _sqrt_lab(lab, source, draw=""):
+    """A one-question lab (``root``, reference ``math.sqrt``) whose master's one cell is ``source``."""
     lab.mkdir()
     (lab / "exercises.py").write_text(
         "import math\nfrom grader.exercise import Case, Draw, Lab, Question\n"
         "LAB = Lab(name='one', seed='s', questions=[Question('q1', function='root', points=1, "
-        "reference=math.sqrt, public=[Case(4.0)], draw=Draw(5, x=(-9.0, 1.0)))])\n")
+        f"reference=math.sqrt, public=[Case(4.0)]{draw})])\n")
     master = {"cells": [{"cell_type": "code", "metadata": {}, "outputs": [], "execution_count": None,
-                         "source": "# QUESTION q1\nimport math\ndef root(x):\n    return math.sqrt(x)"}],
+                         "source": "# QUESTION q1\n" + source}],
               "metadata": {}, "nbformat": 4, "nbformat_minor": 4}
     (lab / "master.ipynb").write_text(json.dumps(master))
+    return master
+
+
+def test_a_grading_fault_is_ungradable_never_a_zero(tmp_path):
+    lab = tmp_path / "lab"
+    master = _sqrt_lab(lab, "import math\ndef root(x):\n    return math.sqrt(x)", ", draw=Draw(5, x=(-9.0, 1.0))")
     sub = tmp_path / "amy.ipynb"
     sub.write_text(json.dumps(master))
     report = grade(str(lab), [str(sub)], out=tmp_path / "out", progress=False)
@@ -382,15 +388,7 @@ def test_a_rerun_regrades_an_ungradable_row_and_reuses_the_others(tmp_path, monk
     from grader import runner
     from grader.errors import SandboxError
     lab = tmp_path / "lab"
-    lab.mkdir()
-    (lab / "exercises.py").write_text(
-        "import math\nfrom grader.exercise import Case, Lab, Question\n"
-        "LAB = Lab(name='one', seed='s', questions=[Question('q1', function='root', points=1, "
-        "reference=math.sqrt, public=[Case(4.0)])])\n")
-    master = {"cells": [{"cell_type": "code", "metadata": {}, "outputs": [], "execution_count": None,
-                         "source": "# QUESTION q1\ndef root(x):\n    return x ** 0.5"}],
-              "metadata": {}, "nbformat": 4, "nbformat_minor": 4}
-    (lab / "master.ipynb").write_text(json.dumps(master))
+    master = _sqrt_lab(lab, "def root(x):\n    return x ** 0.5")    # math.sqrt is forbidden
     subs = tmp_path / "subs"
     subs.mkdir()
     for student in ("amy", "bob"):
