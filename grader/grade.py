@@ -296,9 +296,16 @@ def _run(todo, done, loaded, settings, jobs, progress, tier=None, early=None):
         sub, path = item
         judges.submit(judge, run_submission(sub, loaded, server, settings), path).add_done_callback(finished.put)
 
+    def failed(fut):        # a future that raised goes to the loop, which raises it
+        if not fut.cancelled() and fut.exception() is not None:
+            finished.put(fut)
+
     try:
+        # the judging thread's first task: a master that fails stops the batch at once, not
+        # after the first sandboxes have run (the queued submissions are then never started)
+        judges.submit(loaded.wait_master).add_done_callback(failed)
         for item in todo:
-            pool.submit(work, item).add_done_callback(lambda f: f.exception() and finished.put(f))
+            pool.submit(work, item).add_done_callback(failed)
         for _ in todo:
             student, result = finished.get().result()
             done[student] = result

@@ -131,3 +131,14 @@ def test_a_master_that_exits_stops_the_batch_naming_its_cell(tmp_path, capsys, e
     assert not list((out / "results").glob("*.json"))
     with pytest.raises(MasterError, match="cell 2: the master solution raised SystemExit"):
         load_lab(lab, background=True).wait_master()
+
+
+def test_the_submissions_a_master_failure_leaves_ungraded_add_no_line(tmp_path, capsys, caplog):
+    # with one job, the second and third submissions wait for the first: the failure cancels
+    # them, and a cancelled run is no error to report (each was logged with a traceback)
+    lab = _lab(tmp_path / "lab", "raise RuntimeError('the rig is unplugged')")
+    subs = _submissions(tmp_path / "subs", amy=RIGHT, bob=WRONG, cy=RIGHT)
+    assert main(["-q", "grade", lab, subs, "--out", str(tmp_path / "out"), "--jobs", "1"]) == 2
+    assert capsys.readouterr().err.strip().splitlines() == [
+        "grader: master.ipynb, cell 2: the master solution raised RuntimeError: the rig is unplugged"]
+    assert [r.getMessage() for r in caplog.records if not r.name.startswith("grader")] == []
