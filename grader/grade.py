@@ -153,7 +153,9 @@ def grade(lab, submissions, *, out, jobs=1, timeout=20.0, memory_mb=512, budget=
     early = _early_server(lab, labs_dir, Path(out), force, chosen)
     try:
         try:
-            loaded = load_lab(lab, labs_dir=labs_dir, background=True)
+            # beside the first sandboxes only where they cannot write what it reads (a data
+            # file, a module): under rlimits or no isolation it runs before any
+            loaded = load_lab(lab, labs_dir=labs_dir, background=chosen not in (None, "rlimits"))
         except OSError as exc:
             raise LabNotFoundError(f"{exc.filename or lab}: the lab cannot be read ({exc.strerror})") from None
         loaded.references = {q.name: FixedCaseReference(q, loaded.references[q.name]) for q in loaded.lab.questions}

@@ -142,3 +142,23 @@ def test_the_submissions_a_master_failure_leaves_ungraded_add_no_line(tmp_path, 
     assert capsys.readouterr().err.strip().splitlines() == [
         "grader: master.ipynb, cell 2: the master solution raised RuntimeError: the rig is unplugged"]
     assert [r.getMessage() for r in caplog.records if not r.name.startswith("grader")] == []
+
+
+@pytest.mark.parametrize("where", [{"tier": "rlimits"}, {"isolate": False}])
+def test_where_a_sandbox_may_write_the_graders_files_the_master_runs_before_any(tmp_path, monkeypatch, where):
+    # under rlimits (or no isolation) a notebook can rewrite what the master reads while it
+    # runs (a data file, a module it imports): the expected values would be the student's
+    gate = types.ModuleType("_master_gate")
+    gate.started, gate.overlapped = threading.Event(), None
+    monkeypatch.setitem(sys.modules, "_master_gate", gate)
+    drive = runner._drive
+
+    def drive_and_open(run, specs):
+        gate.started.set()
+        return drive(run, specs)
+    monkeypatch.setattr(runner, "_drive", drive_and_open)
+    lab = _lab(tmp_path / "lab", "import _master_gate\n_master_gate.overlapped = _master_gate.started.wait(1.5)")
+    subs = _submissions(tmp_path / "subs", amy=RIGHT)
+    report = grade(lab, [subs], out=tmp_path / "out", progress=False, **where)
+    assert gate.overlapped is False
+    assert report.results[0]["score"] == 2.0
