@@ -46,9 +46,9 @@ RIGHT = "import math\ndef root(x, k):\n    return math.sqrt(x) * k"
 WRONG = "def root(x, k):\n    return x * k"
 
 
-def test_the_first_sandbox_runs_while_the_master_still_runs(tmp_path, monkeypatch):
-    # the master can only finish once a sandbox has started: run first, it would wait 30 s
-    # and raise; run beside the sandboxes, it finishes and every score is as usual
+@pytest.fixture
+def gate(monkeypatch):
+    """A module ``_master_gate`` a master can import: ``started`` is set when a sandbox starts."""
     gate = types.ModuleType("_master_gate")
     gate.started = threading.Event()
     monkeypatch.setitem(sys.modules, "_master_gate", gate)
@@ -58,6 +58,12 @@ def test_the_first_sandbox_runs_while_the_master_still_runs(tmp_path, monkeypatc
         gate.started.set()
         return drive(run, specs)
     monkeypatch.setattr(runner, "_drive", drive_and_open)
+    return gate
+
+
+def test_the_first_sandbox_runs_while_the_master_still_runs(tmp_path, gate):
+    # the master can only finish once a sandbox has started: run first, it would wait 30 s
+    # and raise; run beside the sandboxes, it finishes and every score is as usual
     lab = _lab(tmp_path / "lab", "import _master_gate\n"
                                  "assert _master_gate.started.wait(30), 'no sandbox ran beside the master'")
     subs = _submissions(tmp_path / "subs", amy=RIGHT, bob=WRONG)
@@ -145,18 +151,10 @@ def test_the_submissions_a_master_failure_leaves_ungraded_add_no_line(tmp_path, 
 
 
 @pytest.mark.parametrize("where", [{"tier": "rlimits"}, {"isolate": False}])
-def test_where_a_sandbox_may_write_the_graders_files_the_master_runs_before_any(tmp_path, monkeypatch, where):
+def test_where_a_sandbox_may_write_the_graders_files_the_master_runs_before_any(tmp_path, gate, where):
     # under rlimits (or no isolation) a notebook can rewrite what the master reads while it
     # runs (a data file, a module it imports): the expected values would be the student's
-    gate = types.ModuleType("_master_gate")
-    gate.started, gate.overlapped = threading.Event(), None
-    monkeypatch.setitem(sys.modules, "_master_gate", gate)
-    drive = runner._drive
-
-    def drive_and_open(run, specs):
-        gate.started.set()
-        return drive(run, specs)
-    monkeypatch.setattr(runner, "_drive", drive_and_open)
+    gate.overlapped = None
     lab = _lab(tmp_path / "lab", "import _master_gate\n_master_gate.overlapped = _master_gate.started.wait(1.5)")
     subs = _submissions(tmp_path / "subs", amy=RIGHT)
     report = grade(lab, [subs], out=tmp_path / "out", progress=False, **where)
