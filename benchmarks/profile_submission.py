@@ -11,7 +11,7 @@ The machine is shared, so every number is CPU time (user + system), not wall tim
   cells, the questions' cases;
 - the fork server's start (its own CPU once preloaded and warmed; its wall from its start,
   which overlaps the lab's loading, to ready) and the lab's loading (the master's run
-  included, which overlaps the first sandboxes), paid once per batch.
+  included, which overlaps the first sandboxes but under ``rlimits``), paid once per batch.
 
 Usage::
 
@@ -191,6 +191,7 @@ def profile_lab(lab, tier, copies, work):
     original_load, original_master = grade_module.load_lab, labs._MasterJob.run
 
     def load_(*args, **kwargs):
+        load_cpu["thread"] = threading.get_ident()
         t0 = time.thread_time()
         loaded = original_load(*args, **kwargs)
         load_cpu["cpu"] += time.thread_time() - t0
@@ -201,7 +202,8 @@ def profile_lab(lab, tier, copies, work):
         try:
             return original_master(job)
         finally:
-            load_cpu["cpu"] += time.thread_time() - t0
+            if threading.get_ident() != load_cpu["thread"]:   # else (rlimits) counted by load_
+                load_cpu["cpu"] += time.thread_time() - t0
     grade_module.load_lab, labs._MasterJob.run = load_, master_
     try:
         t0 = time.monotonic()
