@@ -20,6 +20,7 @@ import sys
 import tempfile
 import threading
 import time
+import weakref
 
 from .errors import ProtocolError, SandboxError
 from .protocol import MAX_TOKENS, decode_message, encode_message
@@ -66,6 +67,7 @@ class Sandbox:
     def __init__(self, req_w, resp_r, ctrl_w, status_r):
         self.req_w, self.resp_r, self.ctrl_w, self.status_r = req_w, resp_r, ctrl_w, status_r
         self.buf, self.scanned, self.tokens = bytearray(), 0, 0
+        self._released, self._kill_lock = False, threading.Lock()   # see kill()
         self.exit_code = self.cpu_s = None
         os.set_blocking(req_w, False)
         os.set_blocking(resp_r, False)
@@ -152,11 +154,22 @@ class Sandbox:
         done = self._status_line(time.monotonic() + 10.0)
         if done and "exit" in done:
             self.exit_code, self.cpu_s = done["exit"], done.get("cpu_s")
-        for fd in (self.ctrl_w, self.status_r):
-            try:
-                os.close(fd)
-            except OSError:
-                pass
+        with self._kill_lock:
+            self._released = True
+            for fd in (self.ctrl_w, self.status_r):
+                try:
+                    os.close(fd)
+                except OSError:
+                    pass
+
+    def kill(self):
+        """Kill the student process now, from any thread (its owner then sees it crash)."""
+        with self._kill_lock:       # never a write to a descriptor close() gave back
+            if not self._released:
+                try:
+                    os.write(self.ctrl_w, b"k")
+                except OSError:
+                    pass
 
 
 class ForkServer:
@@ -197,6 +210,7 @@ class ForkServer:
                       "tier": tier}
         parent_sock, child_sock = socket.socketpair(socket.AF_UNIX, socket.SOCK_STREAM)
         self._lock = threading.Lock()
+        self._live, self._stopped = weakref.WeakSet(), False     # see stop()
         self._confdir = tempfile.mkdtemp(prefix="grader-mpl-")
         _seed_font_list(self._confdir)
         env = dict(SERVER_ENV, MPLCONFIGDIR=self._confdir,
@@ -210,7 +224,10 @@ class ForkServer:
         self.proc = subprocess.Popen(
             [sys.executable, "-m", "grader.forkserver", str(child_sock.fileno()), config],
             pass_fds=(child_sock.fileno(),), env=env, stdin=subprocess.DEVNULL,
-            stdout=subprocess.DEVNULL)
+            stdout=subprocess.DEVNULL,
+            # a session of its own: the terminal's Ctrl-C interrupts the grader, which stops
+            # the batch (stop()), never a sandbox midway whose row would then be stored
+            start_new_session=True)
         child_sock.close()
         self.sock = parent_sock
         self.preload_failed, self.warm_failed = {}, None
@@ -276,6 +293,9 @@ class ForkServer:
         if self._hide_pending:      # a container tree built without the hidden paths: never
             raise SandboxError("the fork server has not been told what to hide: call ready(hide)")
         self.ready()
+        with self._lock:
+            if self._stopped:
+                raise SandboxError("the batch was stopped")
         req_r, req_w = os.pipe()
         resp_r, resp_w = os.pipe()
         ctrl_r, ctrl_w = os.pipe()
@@ -292,7 +312,26 @@ class ForkServer:
             raise SandboxError(f"the fork server is gone: {exc}") from None
         for fd in (req_r, resp_w, ctrl_r, status_w):
             os.close(fd)
-        return Sandbox(req_w, resp_r, ctrl_w, status_r)
+        sb = Sandbox(req_w, resp_r, ctrl_w, status_r)
+        with self._lock:
+            self._live.add(sb)
+            stopped = self._stopped
+        if stopped:                 # stop() came while it started
+            sb.kill()
+        return sb
+
+    @property
+    def stopped(self):
+        """True once :meth:`stop` was called."""
+        return self._stopped
+
+    def stop(self):
+        """Refuse new sandboxes and kill the running ones: the batch stops (its rows are dropped)."""
+        with self._lock:
+            self._stopped = True
+            live = list(self._live)
+        for sb in live:
+            sb.kill()
 
     def close(self):
         """Stop the server."""

@@ -21,6 +21,7 @@ gradebook as an uninterrupted run.
 import json
 import logging
 import queue
+import threading
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
@@ -289,9 +290,12 @@ def _run(todo, done, loaded, settings, jobs, progress, tier=None, early=None):
     judges = ThreadPoolExecutor(max_workers=1, thread_name_prefix="grader-judge")
     pool = ThreadPoolExecutor(max_workers=jobs, thread_name_prefix="grader-run")
 
+    stopping = threading.Event()
+
     def judge(ran, path):
         result = judge_submission(ran)
-        atomic_write(path, dumps(result))
+        if not stopping.is_set():      # a stopped batch's last runs were cut short: not stored
+            atomic_write(path, dumps(result))
         return ran.submission.student, result
 
     def work(item):
@@ -315,6 +319,10 @@ def _run(todo, done, loaded, settings, jobs, progress, tier=None, early=None):
                 log.warning("%s: %s", student, result["message"])
             if bar is not None:
                 bar.update(1)
+    except BaseException:           # a master failure, Ctrl-C, a full disk: the batch stops now
+        stopping.set()              # first, so no row cut short by the next line is stored
+        server.stop()
+        raise
     finally:
         pool.shutdown(cancel_futures=True)      # after a failure: nothing new starts, and
         judges.shutdown(cancel_futures=True)    # the queued judgements are dropped

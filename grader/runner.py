@@ -632,7 +632,8 @@ def _run_submission(submission, loaded, server, settings):
     try:
         _drive(run, specs)
     except SandboxError as exc:
-        _ungradable(result, f"the sandbox failed: {exc}")
+        if not server.stopped:     # else the batch stops, and drops this row unsaid
+            _ungradable(result, f"the sandbox failed: {exc}")
         return done
     return Ran(submission, loaded, settings, result, specs, run, static, note)
 

@@ -7,8 +7,12 @@ same scores, and a master that fails stops the batch with one line, no result st
 """
 
 import json
+import os
+import signal
+import subprocess
 import sys
 import threading
+import time
 import types
 
 import pytest
@@ -160,3 +164,36 @@ def test_where_a_sandbox_may_write_the_graders_files_the_master_runs_before_any(
     report = grade(lab, [subs], out=tmp_path / "out", progress=False, **where)
     assert gate.overlapped is False
     assert report.results[0]["score"] == 2.0
+
+
+def test_a_master_failure_ends_the_sandboxes_still_running(tmp_path, gate):
+    # the master fails once a notebook that never ends is in its sandbox: the batch stops
+    # then, not after that sandbox's 20 s timeout
+    lab = _lab(tmp_path / "lab", "import _master_gate\n_master_gate.started.wait(30)\n"
+                                 "raise RuntimeError('the rig is unplugged')")
+    subs = _submissions(tmp_path / "subs", amy="while True:\n    pass")
+    started = time.monotonic()
+    with pytest.raises(MasterError, match="the rig is unplugged"):
+        grade(lab, [subs], out=tmp_path / "out", timeout=20.0, progress=False)
+    assert time.monotonic() - started < 10.0
+    assert not list((tmp_path / "out" / "results").glob("*.json"))
+
+
+def test_ctrl_c_mid_batch_stores_no_row_its_sandboxes_did_not_finish(tmp_path):
+    # Ctrl-C signals the terminal's whole process group: a sandbox killed by it is no verdict
+    # on the notebook, and a rerun would reuse a row stored from it ("q1: crash", 0 points)
+    lab = _lab(tmp_path / "lab")
+    slow = "import math, time\ndef root(x, k):\n    time.sleep(1.5)\n    return math.sqrt(x) * k"
+    subs = _submissions(tmp_path / "subs", amy=slow, bob=slow)
+    out = tmp_path / "out"
+    proc = subprocess.Popen([sys.executable, "-m", "grader", "-q", "grade", lab, subs, "--out", str(out)],
+                            start_new_session=True, stderr=subprocess.DEVNULL)
+    deadline = time.monotonic() + 30
+    while not (out / "results").is_dir() and time.monotonic() < deadline:
+        time.sleep(0.05)
+    time.sleep(1.5)               # amy's sandbox is in her first case (1.5 s each)
+    os.killpg(proc.pid, signal.SIGINT)
+    assert proc.wait(timeout=10) != 0
+    for path in (out / "results").glob("*.json"):       # rows that were finished, if any
+        row = json.loads(path.read_text())
+        assert (row["status"], row["score"]) == ("graded", 2.0), row["message"]
