@@ -14,13 +14,14 @@ Output folder layout::
     OUT/manual/<q>.html, <q>_marks.csv   answers and marks template of a hand-marked question
 
 A rerun reuses a stored result when its submission hash, lab version and settings
-match, unless ``force``; so a run killed at any moment and rerun yields the same
+match and it is no grading fault (``ungradable``), unless ``force``; so a run killed at any moment and rerun yields the same
 gradebook as an uninterrupted run.
 """
 
 import json
 import logging
 import queue
+import threading
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
@@ -74,7 +75,8 @@ def _reusable(path, sub, loaded, settings):
     same = (old.get("sha256") == sub.sha256 and old.get("lab_version") == loaded.version
             and old.get("settings") == settings.record()
             and old.get("student") == sub.student)
-    return old if same else None
+    # a grading fault (a sandbox that could not start, a run interrupted) is no verdict: regraded
+    return old if same and old.get("status") != "ungradable" else None
 
 
 def _progress(total, enabled):
@@ -152,7 +154,9 @@ def grade(lab, submissions, *, out, jobs=1, timeout=20.0, memory_mb=512, budget=
     early = _early_server(lab, labs_dir, Path(out), force, chosen)
     try:
         try:
-            loaded = load_lab(lab, labs_dir=labs_dir, background=True)
+            # beside the first sandboxes only where they cannot write what it reads (a data
+            # file, a module): under rlimits or no isolation it runs before any
+            loaded = load_lab(lab, labs_dir=labs_dir, background=chosen not in (None, "rlimits"))
         except OSError as exc:
             raise LabNotFoundError(f"{exc.filename or lab}: the lab cannot be read ({exc.strerror})") from None
         loaded.references = {q.name: FixedCaseReference(q, loaded.references[q.name]) for q in loaded.lab.questions}
@@ -286,18 +290,28 @@ def _run(todo, done, loaded, settings, jobs, progress, tier=None, early=None):
     judges = ThreadPoolExecutor(max_workers=1, thread_name_prefix="grader-judge")
     pool = ThreadPoolExecutor(max_workers=jobs, thread_name_prefix="grader-run")
 
+    stopping = threading.Event()
+
     def judge(ran, path):
         result = judge_submission(ran)
-        atomic_write(path, dumps(result))
+        if not stopping.is_set():      # a stopped batch's last runs were cut short: not stored
+            atomic_write(path, dumps(result))
         return ran.submission.student, result
 
     def work(item):
         sub, path = item
         judges.submit(judge, run_submission(sub, loaded, server, settings), path).add_done_callback(finished.put)
 
+    def failed(fut):        # a future that raised goes to the loop, which raises it
+        if not fut.cancelled() and fut.exception() is not None:
+            finished.put(fut)
+
     try:
+        # the judging thread's first task: a master that fails stops the batch at once, not
+        # after the first sandboxes have run (the queued submissions are then never started)
+        judges.submit(loaded.wait_master).add_done_callback(failed)
         for item in todo:
-            pool.submit(work, item).add_done_callback(lambda f: f.exception() and finished.put(f))
+            pool.submit(work, item).add_done_callback(failed)
         for _ in todo:
             student, result = finished.get().result()
             done[student] = result
@@ -305,6 +319,10 @@ def _run(todo, done, loaded, settings, jobs, progress, tier=None, early=None):
                 log.warning("%s: %s", student, result["message"])
             if bar is not None:
                 bar.update(1)
+    except BaseException:           # a master failure, Ctrl-C, a full disk: the batch stops now
+        stopping.set()              # first, so no row cut short by the next line is stored
+        server.stop()
+        raise
     finally:
         pool.shutdown(cancel_futures=True)      # after a failure: nothing new starts, and
         judges.shutdown(cancel_futures=True)    # the queued judgements are dropped

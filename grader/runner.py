@@ -574,6 +574,9 @@ def judge_submission(ran):
     grader.errors.MasterError
         When the master run in the background failed: no submission can be judged.
     """
+    # first, even for a row that needs no reference (an unreadable notebook): once the
+    # master has failed, the batch stores nothing
+    ran.loaded.wait_master()
     started = time.monotonic()
     try:
         result = _judge(ran) if ran.specs is not None else ran.result
@@ -629,7 +632,8 @@ def _run_submission(submission, loaded, server, settings):
     try:
         _drive(run, specs)
     except SandboxError as exc:
-        _ungradable(result, f"the sandbox failed: {exc}")
+        if not server.stopped:     # else the batch stops, and drops this row unsaid
+            _ungradable(result, f"the sandbox failed: {exc}")
         return done
     return Ran(submission, loaded, settings, result, specs, run, static, note)
 

@@ -351,17 +351,23 @@ def test_a_narrative_cell_reaching_a_forbidden_function_costs_only_the_question_
         q: (p, "passed") for q, p in FULL.items() if q != "q1"}
 
 
-def test_a_grading_fault_is_ungradable_never_a_zero(tmp_path):
-    lab = tmp_path / "lab"
+def _sqrt_lab(lab, source, draw=""):
+    """A one-question lab (``root``, reference ``math.sqrt``) whose master's one cell is ``source``."""
     lab.mkdir()
     (lab / "exercises.py").write_text(
         "import math\nfrom grader.exercise import Case, Draw, Lab, Question\n"
         "LAB = Lab(name='one', seed='s', questions=[Question('q1', function='root', points=1, "
-        "reference=math.sqrt, public=[Case(4.0)], draw=Draw(5, x=(-9.0, 1.0)))])\n")
+        f"reference=math.sqrt, public=[Case(4.0)]{draw})])\n")
     master = {"cells": [{"cell_type": "code", "metadata": {}, "outputs": [], "execution_count": None,
-                         "source": "# QUESTION q1\nimport math\ndef root(x):\n    return math.sqrt(x)"}],
+                         "source": "# QUESTION q1\n" + source}],
               "metadata": {}, "nbformat": 4, "nbformat_minor": 4}
     (lab / "master.ipynb").write_text(json.dumps(master))
+    return master
+
+
+def test_a_grading_fault_is_ungradable_never_a_zero(tmp_path):
+    lab = tmp_path / "lab"
+    master = _sqrt_lab(lab, "import math\ndef root(x):\n    return math.sqrt(x)", ", draw=Draw(5, x=(-9.0, 1.0))")
     sub = tmp_path / "amy.ipynb"
     sub.write_text(json.dumps(master))
     report = grade(str(lab), [str(sub)], out=tmp_path / "out", progress=False)
@@ -374,6 +380,34 @@ def test_a_grading_fault_is_ungradable_never_a_zero(tmp_path):
     assert row["total"] == "" and row["status"] == "ungradable"
     assert "Not graded yet: a grading fault, not your code" in \
         (tmp_path / "out" / "feedback" / "amy.md").read_text()
+
+
+def test_a_rerun_regrades_an_ungradable_row_and_reuses_the_others(tmp_path, monkeypatch):
+    # a sandbox that could not start (the fork server killed by a Ctrl-C, a full disk) is no
+    # verdict on the notebook: the rerun the message promises must grade it, without --force
+    from grader import runner
+    from grader.errors import SandboxError
+    lab = tmp_path / "lab"
+    master = _sqrt_lab(lab, "def root(x):\n    return x ** 0.5")    # math.sqrt is forbidden
+    subs = tmp_path / "subs"
+    subs.mkdir()
+    for student in ("amy", "bob"):
+        (subs / f"{student}.ipynb").write_text(json.dumps(master))
+    (subs / "bob.ipynb").write_text(json.dumps(
+        {**master, "cells": [dict(master["cells"][0], source=master["cells"][0]["source"] + "  # bob")]}))
+    drive = runner._drive
+
+    def bob_fails(run, specs):
+        if "# bob" in run.cells[0][1]:
+            raise SandboxError("the fork server is gone")
+        return drive(run, specs)
+    monkeypatch.setattr(runner, "_drive", bob_fails)
+    first = grade(str(lab), [str(subs)], out=tmp_path / "out", progress=False)
+    assert [r["status"] for r in first.results] == ["graded", "ungradable"]
+    monkeypatch.setattr(runner, "_drive", drive)
+    again = grade(str(lab), [str(subs)], out=tmp_path / "out", progress=False)
+    assert (again.graded, again.reused) == (1, 1)
+    assert [(r["status"], r["score"]) for r in again.results] == [("graded", 1.0), ("graded", 1.0)]  # 4 ** 0.5 == sqrt(4)
 
 
 def _question_result(score, passed, groups):
