@@ -23,17 +23,20 @@ References
    *Educ. Psychol. Meas.* 63, 537–553.
 4. Feldt, L. S. (1965). The approximate sampling distribution of Kuder-Richardson reliability
    coefficient twenty. *Psychometrika* 30, 357–370.
-5. Dowell, M., Jarratt, P. (1971). A modified regula falsi method for computing the root of
-   an equation. *BIT* 11, 168–174.
 """
 
 import math
+from statistics import NormalDist
 
-from scipy import special as _sp
-
+from .distributions import f_ppf, nct_cdf_slope
 from .errors import InputError
 
 __all__ = ["d_z_interval", "d_av_interval", "feldt_interval"]
+
+
+_CDF_NOISE = 1e-15
+"""The error of :func:`~assessment.distributions.nct_cdf` near the limits (absolute): closer than
+this to the target, a limit is found."""
 
 
 def _check(confidence):
@@ -42,49 +45,36 @@ def _check(confidence):
 
 
 def _ncp(t, df, target):
-    """The noncentrality λ with P(T_{df, λ} <= t) = target (decreasing in λ).
+    r"""The noncentrality λ with P(T_{df, λ} <= t) = target (decreasing in λ).
 
-    Regula falsi with the Illinois modification (ref. 5: the end that stays
-    has its value halved, so both ends close in, superlinearly) until the bracket is 1e-12
-    wide (relative to max(1, |λ|)), on ``scipy.special.nctdtr``, the function
-    ``scipy.stats.nct.cdf`` calls: neither scipy.stats nor scipy.optimize is imported, which
-    would cost more than the whole interval. A dozen evaluations instead of bisection's forty.
+    Newton steps on :func:`assessment.distributions.nct_cdf_slope` (the CDF and its derivative
+    in λ from the same sums), from the λ of the normal approximation of T given λ (mean λ, SD
+    :math:`s = \sqrt{1 + t^2/(2\,df)}`), each kept inside the bracket found so far (bisecting
+    it otherwise), until a step is below 1e-12 of max(1, |λ|) (the error then is that squared,
+    or the CDF's) or the CDF is within its own
+    error of the target: three or four evaluations a limit, where regula falsi took eight and
+    bisection forty.
     """
-    def f(lam):
-        return _sp.nctdtr(df, lam, t) - target
-
-    # T given λ spreads by about sqrt(1 + t²/(2 df)) around λ: bracket within a few of those
-    # (far out, nctdtr returns nan)
-    half = 5.0 * math.sqrt(1.0 + t * t / (2.0 * df))
-    lo, hi = t - half, t + half
-    f_lo, f_hi = f(lo), f(hi)
-    while f_lo < 0:
-        lo -= half
-        f_lo = f(lo)
-    while f_hi > 0:
-        hi += half
-        f_hi = f(hi)
-    side = 0
-    while hi - lo > 1e-12 * max(1.0, abs(lo)):
-        mid = (lo * f_hi - hi * f_lo) / (f_hi - f_lo) if f_lo != f_hi else lo
-        if not lo < mid < hi:            # the secant fell on an end: bisect instead
-            mid = 0.5 * (lo + hi)
-            if not lo < mid < hi:        # no float between them: as close as it gets
-                break
-        f_mid = f(mid)
-        if f_mid == 0:
-            return float(mid)
-        if f_mid > 0:                    # f decreases: the root is above mid
-            lo, f_lo = mid, f_mid
-            if side == 1:
-                f_hi *= 0.5
-            side = 1
+    spread = math.sqrt(1.0 + t * t / (2.0 * df))
+    lam = t - spread * NormalDist().inv_cdf(target)
+    lo, hi = -math.inf, math.inf
+    for _ in range(200):
+        value, slope = nct_cdf_slope(df, lam, t)
+        f = value - target
+        if abs(f) <= _CDF_NOISE:                  # as close as the CDF resolves
+            return float(lam)
+        if f > 0:                                 # f decreases: the root is above lam
+            lo = lam
         else:
-            hi, f_hi = mid, f_mid
-            if side == -1:
-                f_lo *= 0.5
-            side = -1
-    return float(0.5 * (lo + hi))
+            hi = lam
+        new = lam - f / slope if slope < 0 else math.nan
+        if abs(new - lam) <= 1e-12 * max(1.0, abs(lam)):
+            return float(new)
+        if not lo < new < hi:                     # out of the bracket: bisect, or step out
+            new = (0.5 * (lo + hi) if math.isfinite(lo) and math.isfinite(hi)
+                   else lam + math.copysign(spread, f))
+        lam = new
+    raise ArithmeticError("noncentral t limit did not converge")
 
 
 def d_z_interval(d_z, n, *, confidence=0.95):
@@ -203,5 +193,5 @@ def feldt_interval(alpha, n, m, *, confidence=0.95):
     df1, df2 = n - 1, (n - 1) * (m - 1)
     tail = (1 - confidence) / 2
     # the F quantiles of scipy.stats.f.isf(tail) and f.isf(1 - tail)
-    return (float(1 - (1 - alpha) * _sp.fdtri(df1, df2, 1 - tail)),
-            float(1 - (1 - alpha) * _sp.fdtri(df1, df2, tail)))
+    return (float(1 - (1 - alpha) * f_ppf(df1, df2, 1 - tail)),
+            float(1 - (1 - alpha) * f_ppf(df1, df2, tail)))

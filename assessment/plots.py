@@ -7,8 +7,8 @@
 """
 
 import numpy as np
-from scipy import special as _sp
 
+from .distributions import t_ppf
 from .svg import COLORS, Figure
 
 __all__ = ["plot_means", "plot_differences"]
@@ -22,7 +22,7 @@ def _ci_half(values, confidence=0.95):
     n = len(values)
     if n < 2:
         return 0.0
-    return float(_sp.stdtrit(n - 1, 0.5 + confidence / 2) * np.std(values, ddof=1) / np.sqrt(n))
+    return float(t_ppf(n - 1, 0.5 + confidence / 2) * np.std(values, ddof=1) / np.sqrt(n))
 
 
 def _panels(analysis, title):

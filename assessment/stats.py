@@ -38,10 +38,7 @@ References
 """
 
 import numpy as np
-# scipy.special, not scipy.stats: the same distribution functions (scipy.stats calls them),
-# without a second of import time for every ``assessment`` command
-from scipy import special as _sp
-
+from .distributions import chi2_sf, f_sf, ndtr, t_cdf, t_ppf
 from .errors import InputError
 
 __all__ = ["describe", "rm_anova", "sphericity", "paired_t", "effect_sizes", "wilcoxon",
@@ -204,8 +201,8 @@ def rm_anova(Y):
     sph = sphericity(Y)
     eps = sph["eps_gg"]
     return {
-        "F": _scalar(F), "df1": df1, "df2": df2, "p": _scalar(_sp.fdtrc(df1, df2, F)),
-        "eps_gg": eps, "p_gg": _scalar(_sp.fdtrc(df1 * eps, df2 * eps, F)),
+        "F": _scalar(F), "df1": df1, "df2": df2, "p": _scalar(f_sf(df1, df2, F)),
+        "eps_gg": eps, "p_gg": _scalar(f_sf(df1 * eps, df2 * eps, F)),
         "mauchly_W": sph["W"], "mauchly_p": sph["p"],
     }
 
@@ -220,7 +217,7 @@ def _rm_anova_two(Y):
     F = _ratio(n * mean**2, ss_diff / (n - 1), n * mean**2 / 2, ss_diff / 2,
                _tiny(n, 2, np.abs(Y).max((-2, -1))))
     ones = _scalar(np.ones_like(np.asarray(F, dtype=float)))
-    p = _scalar(_sp.fdtrc(1, n - 1, F))
+    p = _scalar(f_sf(1, n - 1, F))
     return {"F": _scalar(F), "df1": 1, "df2": n - 1, "p": p, "eps_gg": ones, "p_gg": p,
             "mauchly_W": ones, "mauchly_p": ones}
 
@@ -305,7 +302,7 @@ def sphericity(Y):
             w2 = ((p + 2) * (p - 1) * (p - 2) * (2 * p**3 + 6 * p**2 + 3 * k + 2)
                   / (288 * (nu * p * f) ** 2))
             chi2 = -nu * f * np.log(W)
-        p1, p2 = _sp.chdtrc(dof, chi2), _sp.chdtrc(dof + 4, chi2)
+        p1, p2 = chi2_sf(dof, chi2), chi2_sf(dof + 4, chi2)
         pval = np.where(np.isnan(chi2), np.nan, p1 + w2 * (p2 - p1))
     return {"eps_gg": _scalar(eps), "W": _scalar(W), "chi2": _scalar(chi2), "dof": int(dof),
             "p": _scalar(pval)}
@@ -355,9 +352,9 @@ def paired_t(pre, post, *, confidence=0.95):
     ss_d = np.square(d - mean).sum()
     tiny = _tiny(n, 2, _abs_max(x, y))
     t = float(_ratio(mean, se, n * mean**2 / 2, ss_d / 2, tiny))
-    half = _sp.stdtrit(n - 1, 0.5 + confidence / 2) * se
+    half = t_ppf(n - 1, 0.5 + confidence / 2) * se
     return {"n": n, "mean_diff": float(mean), "sd_diff": float(sd), "t": t, "df": n - 1,
-            "p": float(2 * _sp.stdtr(n - 1, -abs(t))),
+            "p": float(2 * t_cdf(n - 1, -abs(t))),
             "ci_low": float(mean - half), "ci_high": float(mean + half)}
 
 
@@ -585,7 +582,7 @@ def wilcoxon(pre, post):
         W = float(min(t_plus, t_minus))
         var = m * (m + 1) * (2 * m + 1) / 24 - (tie_counts**3 - tie_counts).sum() / 48
         z = (t_plus - m * (m + 1) / 4) / np.sqrt(var)
-        p = float(2 * _sp.ndtr(-abs(z)))
+        p = float(2 * ndtr(-abs(z)))
         method = "normal"
     return {"W": W, "p": float(p), **out, "method": method}
 

@@ -50,11 +50,11 @@ N_ITEMS = 21
 
 FLOOR = {
     "interpreter": "pass",
-    "imports (numpy, scipy.special)": "import numpy, scipy.special",
-    "imports of the report (assessment's modules: numpy, scipy.special)":
+    "imports (numpy, the report's only third-party import)": "import numpy",
+    "imports of the report (assessment's modules, numpy)":
         "import assessment.cli, assessment.survey, assessment.analysis, assessment.report",
     "imports + read the file + one numpy pass":
-        "import sys, numpy, scipy.special; "
+        "import sys, numpy; "
         "numpy.count_nonzero(numpy.fromfile(sys.argv[1], numpy.uint8) == 10)",
     "pandas.read_csv alone": "import sys, pandas; pandas.read_csv(sys.argv[1])",
 }
