@@ -40,6 +40,7 @@ References
 """
 
 import math
+from functools import lru_cache
 from statistics import NormalDist
 
 import numpy as np
@@ -337,6 +338,9 @@ def _quantile(tail, slope, q, x, increasing):
     raise ArithmeticError("quantile did not converge")
 
 
+# the report asks for the same few quantiles again and again (Feldt's interval for every phase
+# of every term of the same size)
+@lru_cache(maxsize=1024)
 def f_ppf(d1, d2, p):
     """Quantile of the F distribution (``scipy.stats.f.ppf``, ``special.fdtri``).
 
@@ -408,6 +412,7 @@ def _t_pdf(nu, t):
                     - (nu + 1) / 2 * math.log1p(t * t / nu))
 
 
+@lru_cache(maxsize=1024)
 def t_ppf(nu, p):
     """Quantile of Student's t distribution (``scipy.stats.t.ppf``, ``special.stdtrit``).
 
