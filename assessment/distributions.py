@@ -40,7 +40,7 @@ References
 """
 
 import math
-from functools import lru_cache
+from functools import lru_cache, wraps
 from statistics import NormalDist
 
 import numpy as np
@@ -71,13 +71,12 @@ def elementwise(function):
     callable
         Of array_likes, broadcast together.
     """
+    @wraps(function)
     def apply(*args):
         arrays = np.broadcast_arrays(*(np.asarray(a, dtype=float) for a in args))
         flat = [a.ravel().tolist() for a in arrays]
         out = np.array([function(*v) for v in zip(*flat)], dtype=float).reshape(arrays[0].shape)
         return out[()] if out.ndim == 0 else out
-    apply.__doc__ = function.__doc__
-    apply.__name__ = function.__name__
     return apply
 
 
