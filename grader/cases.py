@@ -151,16 +151,14 @@ def fill_expected(question, reference, specs):
 def build_cases(question, reference, *, seed, position, public_only=False):
     """Return the public, hidden and drawn cases of ``question`` with expected outputs.
 
+    :func:`case_inputs` then :func:`fill_expected`, in one call.
+
     Parameters
     ----------
-    question : Question
+    question, seed, position, public_only
+        As for :func:`case_inputs`.
     reference : callable
-    seed : int
-        The submission's seed.
-    position : int
-        Index of the question in the lab (decorrelates the draws of questions).
-    public_only : bool
-        Only the public cases (self-check, assign).
+        The trusted reference.
 
     Returns
     -------

@@ -154,9 +154,8 @@ def grade(lab, submissions, *, out, jobs=1, timeout=20.0, memory_mb=512, budget=
     early = _early_server(lab, labs_dir, Path(out), force, chosen)
     try:
         try:
-            # beside the first sandboxes only where they cannot write what it reads (a data
-            # file, a module): under rlimits or no isolation it runs before any
-            loaded = load_lab(lab, labs_dir=labs_dir, background=chosen not in (None, "rlimits"))
+            # the master beside the first sandboxes only where they cannot write what it reads
+            loaded = load_lab(lab, labs_dir=labs_dir, background=isolation.confines_writes(chosen))
         except OSError as exc:
             raise LabNotFoundError(f"{exc.filename or lab}: the lab cannot be read ({exc.strerror})") from None
         loaded.references = {q.name: FixedCaseReference(q, loaded.references[q.name]) for q in loaded.lab.questions}
@@ -212,7 +211,6 @@ def _early_server(lab, labs_dir, out, force, tier):
         return None
     return ForkServer(preload=needs["preload"], python_path=needs["python_path"], tier=tier,
                       hide=None, warm=needs["warm"])
-
 
 
 def _prepare_out(out):

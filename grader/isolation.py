@@ -37,7 +37,7 @@ import tempfile
 from . import chroot_tree, confine
 from .errors import SandboxError
 
-__all__ = ["TIERS", "ENV_VAR", "GUARANTEES", "probe", "available_tiers", "choose", "doctor_report",
+__all__ = ["TIERS", "ENV_VAR", "GUARANTEES", "confines_writes", "probe", "available_tiers", "choose", "doctor_report",
            "enter", "workdir", "describe", "confine_root", "confine_student", "sweep",
            "prepare_server", "cleanup_server", "carve"]
 
@@ -82,6 +82,15 @@ GUARANTEES = {
                 "parent); see hidden inputs before its public answers"),
 }
 """What a hostile submission can and cannot do in each tier (the instructor guide says the same)."""
+
+
+def confines_writes(tier):
+    """True when a sandbox of ``tier`` cannot write the grading user's files.
+
+    Only then may trusted work that reads files (the lab's master) run beside sandboxes:
+    under ``rlimits``, or with no isolation (``None``), a notebook could rewrite what it reads.
+    """
+    return tier is not None and tier != "rlimits"
 
 _SERVER = {}
 

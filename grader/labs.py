@@ -91,10 +91,7 @@ class LoadedLab:
             What the master raised (naming its cell), or a check of its references.
         """
         if self.master_job is not None:
-            try:
-                self.master_job.wait()
-            except AuthoringError as exc:
-                raise MasterError(str(exc)) from None
+            self.master_job.resolved()
 
     def server_needs(self):
         """What its fork server starts with: ``preload``, ``python_path`` and ``warm`` (a dict)."""
@@ -433,6 +430,19 @@ class _MasterJob:
             raise self._error
         return self._references
 
+    def resolved(self):
+        """:meth:`wait` for a master run beside the sandboxes: its failure stops the batch.
+
+        Raises
+        ------
+        MasterError
+            What :meth:`wait` raises, as the batch's one line.
+        """
+        try:
+            return self.wait()
+        except AuthoringError as exc:
+            raise MasterError(str(exc)) from None
+
 
 class _MasterReference:
     """A reference from a master that runs in the background: each call waits for it."""
@@ -441,11 +451,7 @@ class _MasterReference:
         self._job, self._name = job, name
 
     def __call__(self, *args, **kwargs):
-        try:
-            references = self._job.wait()
-        except AuthoringError as exc:
-            raise MasterError(str(exc)) from None
-        return references[self._name](*args, **kwargs)
+        return self._job.resolved()[self._name](*args, **kwargs)
 
 
 def _variadic(func):

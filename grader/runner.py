@@ -477,10 +477,8 @@ def grade_submission(submission, loaded, server, settings):
 
     Parameters
     ----------
-    submission : grader.submissions.Submission
-    loaded : grader.labs.LoadedLab
-    server : grader.forkserver.ForkServer
-    settings : Settings
+    submission, loaded, server, settings
+        As for :func:`run_submission`.
 
     Returns
     -------
