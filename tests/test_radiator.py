@@ -8,6 +8,7 @@ worked examples of Incropera & DeWitt, Fundamentals of Heat and Mass Transfer
 import inspect
 import math
 import re
+import sys
 
 import ht
 import numpy as np
@@ -230,7 +231,11 @@ def test_outlet_temperatures_close_energy_balance(m_h, cp_h, m_c, cp_c, UA, Thi,
     q = heat_rate(eps, c.C_min, Thi, Tci)
     T = outlet_temperatures(q, m_h * cp_h, m_c * cp_c, Thi, Tci)
     imbalance = energy_imbalance(m_h * cp_h, m_c * cp_c, Thi, T.T_hot_out, Tci, T.T_cold_out)
-    assert abs(imbalance) <= 1e-9 * max(abs(q), 1.0)
+    # the balance subtracts outlet temperatures from inlets: each carries a rounding of about
+    # eps * T, so the imbalance is good to a few ulp of C T (4e-9 W at 5e4 W/K and 400 K),
+    # however small q is
+    rounding = 8 * sys.float_info.epsilon * (m_h * cp_h + m_c * cp_c) * Thi
+    assert abs(imbalance) <= 1e-9 * abs(q) + rounding
     # second law: neither outlet crosses the other stream's inlet
     assert Tci - 1e-9 <= T.T_hot_out <= Thi + 1e-9
     assert Tci - 1e-9 <= T.T_cold_out <= Thi + 1e-9
