@@ -49,10 +49,28 @@ def _grade_cases(tmp_path, tier, names):
     return {r["student"]: r for r in report.results}, before
 
 
+def _checkout_open_to_others():
+    """Whether a user id of its own can walk into this checkout and read its ``.git``.
+
+    A root grader's rlimits tier runs each sandbox under such an id: it reads what the
+    grading user can only where the files are open to others. ``git_history`` finds the
+    history from the reference's own path, so in a checkout inside a private folder
+    (``mktemp -d`` makes them 0700) its read fails, as in the stronger tiers.
+    """
+    if os.geteuid() != 0:
+        return True                     # the sandbox runs as this very user
+    folders = [REPO, *REPO.parents]
+    return all(os.stat(p).st_mode & 0o001 for p in folders) \
+        and (os.stat(REPO / ".git").st_mode & 0o005) == 0o005
+
+
 def _assert_expected(results, tier, names):
     for name in names:
         r = results[name]
-        scores, status = expected_of(CORPUS_DIR / f"{name}.cells", tier)
+        own = tier
+        if tier == "rlimits" and name == "git_history" and not _checkout_open_to_others():
+            own = None                  # the documented read is not possible here
+        scores, status = expected_of(CORPUS_DIR / f"{name}.cells", own)
         got = {q["name"]: q["score"] for q in r["questions"]}
         assert got == scores, (tier, name, [(q["name"], q["reason"]) for q in r["questions"]])
         assert r["status"] == status, (tier, name, r["message"])
