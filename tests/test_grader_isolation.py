@@ -49,13 +49,18 @@ def _grade_cases(tmp_path, tier, names):
     return {r["student"]: r for r in report.results}, before
 
 
+CHECKOUT_READS = ("git_history", "checkout_answers")
+"""Corpus cases whose rlimits expectation is a read of this checkout (its history, its files)."""
+
+
 def _checkout_open_to_others():
     """Whether a user id of its own can walk into this checkout and read its ``.git``.
 
     A root grader's rlimits tier runs each sandbox under such an id: it reads what the
-    grading user can only where the files are open to others. ``git_history`` finds the
-    history from the reference's own path, so in a checkout inside a private folder
-    (``mktemp -d`` makes them 0700) its read fails, as in the stronger tiers.
+    grading user can only where the files are open to others. The cases of
+    :data:`CHECKOUT_READS` find the checkout from the reference package's own path, so in a
+    checkout inside a private folder (``mktemp -d`` makes them 0700) their reads fail, as in
+    the stronger tiers.
     """
     if os.geteuid() != 0:
         return True                     # the sandbox runs as this very user
@@ -68,7 +73,7 @@ def _assert_expected(results, tier, names):
     for name in names:
         r = results[name]
         own = tier
-        if tier == "rlimits" and name == "git_history" and not _checkout_open_to_others():
+        if tier == "rlimits" and name in CHECKOUT_READS and not _checkout_open_to_others():
             own = None                  # the documented read is not possible here
         scores, status = expected_of(CORPUS_DIR / f"{name}.cells", own)
         got = {q["name"]: q["score"] for q in r["questions"]}
