@@ -112,12 +112,18 @@ class _Run:
             self.exits[what] = how
         self.crashed = []
 
+    def may_stand(self, question, arming):
+        """Whether ``question``'s outcome of a round armed with ``arming`` can still be its own:
+        its own set is the arming, or the cells fired no tripwire outside it (see ``_drive``)."""
+        own = frozenset(self.loaded.forbid[question.name])
+        return own == arming or self.cell_events <= own
+
     def stands(self, question, arming):
         """Whether ``question``'s outcome of a round armed with ``arming`` is its own (see ``_drive``)."""
         own = frozenset(self.loaded.forbid[question.name])
         if own == arming:
             return True
-        if not self.cell_events <= own:
+        if not self.may_stand(question, arming):
             return False
         answer = self.answers.get(question.name)
         # a question that hung or crashed took its own tripwire record with it: its failure
@@ -216,7 +222,8 @@ def _drive(run, specs):
     others go to a next round armed with their sets only; a round that settles nothing
     falls back to one sandbox per forbidden set (each always stands). An honest notebook
     that never reaches a forbidden function is run once; one whose narrative simulation
-    needs a function that some questions forbid, twice.
+    needs a function that some questions forbid, twice; a question that the cells' tripwires
+    already rule out of a round is not asked in it.
 
     A question that times out or crashes loses its own tripwire record: its failure stands
     when the cells blocked nothing it may use. Only code that hangs *because* a function it
@@ -274,6 +281,9 @@ def _round(run, arming, questions, specs):
                 if kind == "crash":
                     run.crashed.extend(broken)
                 continue
+            # what the cells blocked rules some questions out of this round: asking them would
+            # cost their cases for an outcome the next round replaces
+            pending = [q for q in pending if run.may_stand(q, arming)]
             _ask_all(run, sb, pending, specs)
         finally:
             sb.close()

@@ -351,6 +351,24 @@ def test_a_narrative_cell_reaching_a_forbidden_function_costs_only_the_question_
         q: (p, "passed") for q, p in FULL.items() if q != "q1"}
 
 
+def test_a_question_the_cells_rule_out_of_a_round_is_not_asked_in_it(tmp_path, monkeypatch):
+    # as above, the cells fire q1's tripwire: only q1's outcome can stand in the first
+    # sandbox (armed for every question), so the others are asked in the second one only
+    from grader import runner
+    asked, spawned = [], []
+    spawn, ask = runner._Run.spawn, runner._Run.ask
+    monkeypatch.setattr(runner._Run, "spawn", lambda run: spawned.append(1) or spawn(run))
+    monkeypatch.setattr(runner._Run, "ask", lambda run, sb, q, specs: asked.append(
+        (len(spawned), q.name)) or ask(run, sb, q, specs))
+    setup = f"import numpy as np\nimport coolref.thermal\nT_END = {NEWTON}(90.0, 20.0, 0.1, 5.0)"
+    n, scores = _sandboxes_and_scores(tmp_path, monkeypatch, "narrative", {"setup": setup})
+    assert n == 2
+    assert {q for s, q in asked if s == 1} == {"q1"}
+    assert {q for s, q in asked if s == 2} == set(FULL) - {"q1"}
+    assert {q: s for q, s in scores.items() if q != "q1"} == {
+        q: (p, "passed") for q, p in FULL.items() if q != "q1"}
+
+
 def _sqrt_lab(lab, source, draw=""):
     """A one-question lab (``root``, reference ``math.sqrt``) whose master's one cell is ``source``."""
     lab.mkdir()
