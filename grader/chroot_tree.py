@@ -89,31 +89,54 @@ def _link_file(src, dst):
 
 
 def _add(src, root, hidden, counts):
-    """Recreate ``src`` (file, link or folder) under ``root``."""
+    """Recreate the source ``src`` (file, link or folder) under ``root``."""
     if _under(src, hidden):
         counts["hidden"] += 1
         return
+    os.makedirs(os.path.dirname(root + src), mode=0o755, exist_ok=True)
+    _place(src, os.lstat(src).st_mode, root, hidden, counts)
+
+
+def _place(src, mode, root, hidden, counts):
+    """Recreate ``src``, of mode ``mode``, under ``root``, whose copy of its folder exists.
+
+    One ``lstat`` per entry (the folder listing's) and one call that creates it: building
+    the tree of a usual interpreter's packages and libraries (some 30,000 files) is a
+    batch's fixed cost, paid before the first sandbox starts. ``hidden`` is narrowed to
+    the paths inside each folder on the way down, so most folders check none.
+    """
     dst = root + src
-    st = os.lstat(src)
-    os.makedirs(os.path.dirname(dst), mode=0o755, exist_ok=True)
-    if stat.S_ISLNK(st.st_mode):
-        if not os.path.lexists(dst):
+    if stat.S_ISLNK(mode):
+        try:
             os.symlink(os.readlink(src), dst)
-        return
-    if stat.S_ISREG(st.st_mode):
-        if st.st_mode & stat.S_IROTH and not st.st_mode & stat.S_IWOTH and not os.path.lexists(dst):
-            _link_file(src, dst)
+        except FileExistsError:
+            pass
+    elif stat.S_ISREG(mode):
+        if mode & stat.S_IROTH and not mode & stat.S_IWOTH:
+            try:
+                _link_file(src, dst)
+            except FileExistsError:
+                return
             counts["files"] += 1
-        return
-    if not stat.S_ISDIR(st.st_mode):
-        return                      # devices, sockets, pipes: never in the tree
-    os.makedirs(dst, mode=0o755, exist_ok=True)
-    try:
-        entries = list(os.scandir(src))
-    except OSError:
-        return
-    for entry in entries:
-        _add(entry.path, root, hidden, counts)
+    elif stat.S_ISDIR(mode):      # devices, sockets, pipes: never in the tree
+        try:
+            os.mkdir(dst, 0o755)
+        except FileExistsError:
+            pass
+        hidden = [h for h in hidden if _under(h, (src,))]
+        try:
+            entries = list(os.scandir(src))
+        except OSError:
+            return
+        for entry in entries:
+            if hidden and _under(entry.path, hidden):
+                counts["hidden"] += 1
+                continue
+            try:
+                entry_mode = entry.stat(follow_symlinks=False).st_mode
+            except FileNotFoundError:         # removed while the tree is built
+                continue
+            _place(entry.path, entry_mode, root, hidden, counts)
 
 
 def build_tree(root, hidden):

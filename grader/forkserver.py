@@ -211,7 +211,9 @@ class ForkServer:
         parent_sock, child_sock = socket.socketpair(socket.AF_UNIX, socket.SOCK_STREAM)
         self._lock = threading.Lock()
         self._live, self._stopped = weakref.WeakSet(), False     # see stop()
-        self._confdir = tempfile.mkdtemp(prefix="grader-mpl-")
+        # the server's own folder: matplotlib's configuration, and the container tier's
+        # tree, which close() removes even when the server was killed while building it
+        self._confdir = tempfile.mkdtemp(prefix="grader-server-")
         _seed_font_list(self._confdir)
         env = dict(SERVER_ENV, MPLCONFIGDIR=self._confdir,
                    **{k: os.environ[k] for k in PASSED_ENV if k in os.environ})
@@ -220,7 +222,8 @@ class ForkServer:
         # the container tier's kept tree travels in the config: the server's environment is minimal
         config = json.dumps({"preload": list(preload), "python_path": list(python_path),
                              "tier": tier, "hide": None if hide is None else list(hide),
-                             "tree": os.environ.get("GRADER_TREE"), "warm": warm})
+                             "tree": os.environ.get("GRADER_TREE"), "scratch": self._confdir,
+                             "warm": warm})
         self.proc = subprocess.Popen(
             [sys.executable, "-m", "grader.forkserver", str(child_sock.fileno()), config],
             pass_fds=(child_sock.fileno(),), env=env, stdin=subprocess.DEVNULL,

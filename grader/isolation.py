@@ -32,6 +32,7 @@ import logging
 import os
 import shutil
 import signal
+import subprocess
 import tempfile
 
 from . import chroot_tree, confine
@@ -404,7 +405,8 @@ def prepare_server(config):
     Parameters
     ----------
     config : dict
-        The server's configuration (``tier``, ``hide``; ``tree`` to reuse a folder).
+        The server's configuration (``tier``, ``hide``; ``tree`` to reuse a folder, else a
+        temporary tree in ``scratch``, the folder its grader removes).
 
     Returns
     -------
@@ -419,7 +421,7 @@ def prepare_server(config):
         return None
     root = config.get("tree")         # the parent's GRADER_TREE (see ForkServer)
     if not root:
-        _SERVER["temp"] = tempfile.mkdtemp(prefix="grader-tree-")
+        _SERVER["temp"] = tempfile.mkdtemp(prefix="grader-tree-", dir=config.get("scratch"))
         root = os.path.join(_SERVER["temp"], "root")
     info = chroot_tree.build_tree(root, config.get("hide", ()))
     _SERVER["tree"] = info["root"]
@@ -430,4 +432,12 @@ def cleanup_server():
     """Fork server, when it stops: remove a temporary tree."""
     temp = _SERVER.pop("temp", None)
     if temp:
-        shutil.rmtree(temp, ignore_errors=True)
+        # rm walks the tree's 30,000-odd links in C, in about half the time of shutil's
+        # walk: the grader waits for it before it exits
+        try:
+            subprocess.run(["rm", "-rf", "--one-file-system", "--", temp], check=False,
+                           stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
+                           stderr=subprocess.DEVNULL, timeout=60)
+        except (OSError, subprocess.TimeoutExpired):
+            pass
+        shutil.rmtree(temp, ignore_errors=True)          # what rm left, or all without rm

@@ -1,0 +1,87 @@
+"""The container tier's file tree (grader.chroot_tree), built from a small folder of known files."""
+
+import glob
+import os
+import stat
+
+import pytest
+
+from grader import chroot_tree, isolation
+from grader.forkserver import ForkServer
+
+
+@pytest.fixture
+def sources(tmp_path, monkeypatch):
+    """A source folder of every kind of entry, and the tree's sources set to it and one file."""
+    src = tmp_path / "src"
+    (src / "pkg" / "sub").mkdir(parents=True)
+    (src / "pkg" / "secret").mkdir()
+    (src / "pkg" / "a.py").write_text("a = 1\n")
+    (src / "pkg" / "sub" / "b.py").write_text("b = 2\n")
+    (src / "pkg" / "secret" / "key.txt").write_text("hidden\n")
+    (src / "pkg" / "answers.json").write_text("{}\n")
+    (src / "pkg" / "open.txt").write_text("anyone may write me\n")
+    os.chmod(src / "pkg" / "open.txt", 0o666)
+    (src / "pkg" / "private.txt").write_text("mine\n")
+    os.chmod(src / "pkg" / "private.txt", 0o600)
+    os.symlink("sub/b.py", src / "pkg" / "link.py")
+    os.mkfifo(src / "pkg" / "pipe")
+    alone = tmp_path / "etc_file"
+    alone.write_text("root:x:0:0\n")
+    monkeypatch.setattr(chroot_tree, "tree_sources", lambda: [str(src / "pkg"), str(alone)])
+    hidden = [str(src / "pkg" / "secret"), str(src / "pkg" / "answers.json")]
+    return src, alone, hidden
+
+
+def _entries(root):
+    found = set()
+    for folder, dirs, files in os.walk(root):
+        for name in dirs + files:
+            found.add(os.path.relpath(os.path.join(folder, name), root))
+    return found
+
+
+def test_the_tree_links_readable_files_recreates_links_and_leaves_out_the_rest(tmp_path, sources):
+    src, alone, hidden = sources
+    root = str(tmp_path / "tree")
+    info = chroot_tree.build_tree(root, hidden)
+    pkg = root + str(src / "pkg")
+    assert info["files"] == 3 and not info["reused"]       # a.py, b.py and the lone file
+    for name in ("a.py", "sub/b.py"):
+        assert os.stat(os.path.join(pkg, name)).st_ino == os.stat(src / "pkg" / name).st_ino
+    assert os.stat(root + str(alone)).st_ino == os.stat(alone).st_ino
+    assert os.readlink(os.path.join(pkg, "link.py")) == "sub/b.py"
+    for absent in ("secret", "answers.json", "open.txt", "private.txt", "pipe"):
+        assert not os.path.lexists(os.path.join(pkg, absent)), absent
+    for empty in chroot_tree.EMPTY_DIRS:
+        assert os.path.isdir(root + empty) and not os.listdir(root + empty)
+    assert stat.S_IMODE(os.stat(root + chroot_tree.WORK_FOLDER).st_mode) == 0o711
+
+
+def test_a_tree_is_reused_while_its_hidden_paths_are_the_same_and_rebuilt_otherwise(tmp_path, sources):
+    src, _, hidden = sources
+    root = str(tmp_path / "tree")
+    chroot_tree.build_tree(root, hidden)
+    assert chroot_tree.build_tree(root, hidden)["reused"]
+    again = chroot_tree.build_tree(root, hidden[:1])         # answers.json no longer hidden
+    assert not again["reused"]
+    assert os.path.exists(root + str(src / "pkg" / "answers.json"))
+    assert not os.path.exists(root + str(src / "pkg" / "secret"))
+
+
+@pytest.mark.skipif("container" not in isolation.available_tiers(), reason="the container tier needs root")
+@pytest.mark.parametrize("killed", [False, True])
+def test_a_batch_tree_is_removed_when_its_server_stops_or_is_killed(monkeypatch, killed):
+    # a server killed while it builds or serves (a Ctrl-C, a test stopping it early) cannot
+    # remove its tree itself: the tree lies in the server's folder, which close() removes
+    monkeypatch.delenv("GRADER_TREE", raising=False)
+    server = ForkServer(preload=["json"], tier="container", hide=[])
+    try:
+        trees = glob.glob(os.path.join(server._confdir, "grader-tree-*", "root"))
+        assert len(trees) == 1 and os.path.isdir(trees[0] + chroot_tree.WORK_FOLDER)
+        if killed:
+            server.proc.kill()
+            server.proc.wait()
+    finally:
+        server.close()
+    assert not os.path.exists(trees[0]) and not os.path.exists(server._confdir)
