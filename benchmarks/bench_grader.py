@@ -21,7 +21,8 @@ Usage::
 Writes ``benchmarks/results/grader.json`` and ``benchmarks/results/grader.md``.
 
 ``--labs`` measures real lab notebooks instead: for each lab's own ``submissions/correct.ipynb``,
-one plain nbclient execution (the baseline an instructor would pick), then ``--copies`` copies
+one plain nbclient execution (the baseline an instructor would pick; timed after an untimed one
+that warms numba's disk cache), then ``--copies`` copies
 graded with ``--jobs`` under each isolation tier, in the same run, and for the labs of
 ``--otter-labs`` ``otter run`` on the same notebook against an otter master holding the lab's
 own cases. Each batch runs in an interpreter of its own, as ``grader grade`` does (its wall
@@ -381,9 +382,13 @@ def _measure(argv):
 def bench_lab(lab, copies, jobs, tiers, work, otter_copies):
     """Plain execution against grading ``copies`` copies of the lab's correct submission."""
     notebook = lab / "submissions" / "correct.ipynb"
+    # untimed: a fresh checkout's first run compiles ecool's loop into numba's disk cache
+    # (lab 1's plain run took 38 s instead of 9 there), which every later run, plain or
+    # graded, loads; both sides are timed warm
+    warm_up, _ = plain_execution(notebook)
     wall, cpu = plain_execution(notebook)
     row = {"lab": lab.name, "copies": copies, "jobs": jobs, "plain_nbclient_s": round(wall, 3),
-           "plain_nbclient_cpu_s": round(cpu, 3)}
+           "plain_nbclient_cpu_s": round(cpu, 3), "warm_up_wall_s": round(warm_up, 3)}
     subs = work / lab.name
     subs.mkdir(parents=True)
     for i in range(copies):
@@ -502,7 +507,8 @@ def _labs_markdown(result, args, tiers):
              f"graded {args.jobs} at a time, per isolation tier, same run; {m['cpus']} CPUs, Python "
              f"{m['python']}, 1-min load average at the end {m['load_average_1min_at_end']} (the machine is "
              f"shared, so CPU seconds are given beside wall seconds). Target: batch wall <= "
-             f"{TARGET_RATIO}x the plain execution's wall. Each batch runs in a fresh interpreter, as "
+             f"{TARGET_RATIO}x the plain execution's wall, timed after one untimed plain execution (which "
+             "fills numba's disk cache on a fresh checkout). Each batch runs in a fresh interpreter, as "
              "`grader grade` does. Fixed cost: loading the lab and starting the fork server, once per "
              "batch (measured one after the other in another fresh interpreter; the batch overlaps "
              "them); per submission: the rest of the batch's CPU, divided by the number of copies.", "",
