@@ -115,7 +115,7 @@ def _drawn(value, opened):
     return fig
 
 
-def figure_answer(func, args, kwargs):
+def figure_answer(func, args, kwargs, png=True):
     """Call ``func`` and return the summary of the figure it returns or draws.
 
     Parameters
@@ -126,6 +126,9 @@ def figure_answer(func, args, kwargs):
         Positional inputs.
     kwargs : dict
         Keyword inputs.
+    png : bool
+        Whether to render the PNG (``""`` otherwise): feedback shows the figures of public
+        cases only, and rendering is most of a summary's cost (a few tenths of a second).
 
     Returns
     -------
@@ -140,7 +143,7 @@ def figure_answer(func, args, kwargs):
     _close_all()
     try:
         value = func(*args, **kwargs)
-        return summarise(_drawn(value, True), returned=value)
+        return summarise(_drawn(value, True), returned=value, png=png)
     finally:
         _close_all()
 
@@ -207,7 +210,7 @@ def figure_reference(reference, *, question, variable=False):
     return summarised
 
 
-def summarise(fig, returned=None):
+def summarise(fig, returned=None, png=True):
     """Reduce ``fig`` to bounded plain data (module docstring), never raising for its content.
 
     Parameters
@@ -216,6 +219,8 @@ def summarise(fig, returned=None):
         The figure; None for nothing drawn.
     returned : object
         What the call returned, named in the summary of nothing drawn.
+    png : bool
+        Whether to render the PNG; ``""`` in its place otherwise.
 
     Returns
     -------
@@ -227,7 +232,7 @@ def summarise(fig, returned=None):
         axes = list(fig.get_axes())[:MAX_AXES]
     except Exception:
         axes = []
-    return {"figure": True, "axes": [_axes(ax) for ax in axes], "png": _png(fig)}
+    return {"figure": True, "axes": [_axes(ax) for ax in axes], "png": _png(fig) if png else ""}
 
 
 def _type_name(value):

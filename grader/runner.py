@@ -173,7 +173,8 @@ class _Run:
         deadline = self.until()
         sb.send({"op": "ask", "q": question.name, "function": question.function,
                  "kind": question.kind, "cases": cases,
-                 "figure": isinstance(question.compare, FigureCheck)}, deadline)
+                 "figure": isinstance(question.compare, FigureCheck),
+                 "png": any(s.group == "public" for s in specs)}, deadline)
         msg = sb.recv(deadline)
         _check_answer(msg, question, len(specs))
         self.events.setdefault(question.name, set()).update(msg.get("blocked", []))

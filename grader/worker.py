@@ -399,6 +399,7 @@ def _answer(request, ns):
         return reply
     target = ns[name]
     figure = request.get("figure") is True   # reduce a figure to plain data here, in the sandbox
+    png = request.get("png") is not False    # hidden cases: feedback shows no figure of theirs
     if kind == "variable":
         try:
             reply["results"].append({"value": encode_answer(figure_value(target) if figure else target)})
@@ -414,7 +415,7 @@ def _answer(request, ns):
         try:
             args = [_decode_input(a) for a in case["args"]]
             kwargs = {k: _decode_input(v) for k, v in case["kwargs"]}
-            value = figure_answer(target, args, kwargs) if figure else target(*args, **kwargs)
+            value = figure_answer(target, args, kwargs, png=png) if figure else target(*args, **kwargs)
             reply["results"].append({"value": encode_answer(value)})
         except BaseException as exc:
             reply["results"].append({"error": _error(exc)})

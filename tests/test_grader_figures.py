@@ -362,3 +362,41 @@ def test_a_figure_question_needs_pyplot_preloaded(tmp_path):
     with pytest.raises(AuthoringError, match="question 'q1' checks a figure: add "
                                              "'matplotlib.pyplot' to Lab"):
         load_lab(str(lab))
+
+
+def test_the_sandbox_renders_the_png_of_public_cases_only(tmp_path, monkeypatch):
+    # feedback shows no figure of a hidden case (test above), so its PNG, most of a figure
+    # summary's cost, is never drawn; its lines are still judged
+    from grader import runner
+    from grader.grade import grade
+    lab = tmp_path / "figlab"
+    lab.mkdir()
+    (lab / "exercises.py").write_text(
+        "from grader.exercise import Case, Lab, Question\n"
+        "from grader.figure_check import FigureCheck\n"
+        "LAB = Lab(name='figlab', preload=['matplotlib.pyplot'], questions=[Question('q1',\n"
+        "          function='plot', points=1, reference='master', params=('k',),\n"
+        "          compare=FigureCheck(), public=[Case(1.0)], hidden=[Case(2.0)])])\n",
+        encoding="utf-8")
+    source = ("# QUESTION q1\nimport matplotlib.pyplot as plt\ndef plot(k):\n"
+              "    fig, ax = plt.subplots()\n    ax.plot([0.0, 1.0], [0.0, {}])\n    return fig\n")
+    write_notebook(lab / "master.ipynb", [source.format("k")])
+    write_notebook(tmp_path / "amy.ipynb", [source.format("-k")])      # a sign wrong
+    answers = []
+    ask = runner._Run.ask
+    monkeypatch.setattr(runner._Run, "ask", lambda run, sb, q, specs: answers.append(
+        ([s.group for s in specs], ask(run, sb, q, specs))) or answers[-1][1])
+    report = grade(str(lab), [str(tmp_path / "amy.ipynb")], out=tmp_path / "out", progress=False)
+    assert report.results[0]["score"] == 0.0
+    assert [g for g, _ in answers] == [["public"], ["hidden"]]
+    pngs = [decode_value(msg["results"][0]["value"])["png"] for _, msg in answers]
+    assert pngs[0] and base64.b64decode(pngs[0]).startswith(b"\x89PNG") and pngs[1] == ""
+    hidden = report.results[0]["questions"][0]["cases"][1]
+    assert hidden["group"] == "hidden" and not hidden["passed"]
+
+
+def test_a_summary_without_its_png_keeps_everything_else():
+    with_png = figure_answer(draw, (), {})
+    without = figure_answer(draw, (), {}, png=False)
+    assert with_png["png"] and without["png"] == ""
+    assert json.dumps(encode_answer({**with_png, "png": ""})) == json.dumps(encode_answer(without))
