@@ -41,6 +41,16 @@ sixty-fold at the cost of a few hundred extra steps per run. ``MAX_STEP`` is the
 step that keeps every Table A.2 test within ``ecool.validation.COMPILED_TOLERANCE_K`` of the
 reference; the errors are in ``docs/validation.md`` (``ecool validate``).
 
+Plant faults (``ecool.faults.PLANT_KINDS``, the thesis's future work (d), Section 4.2): from
+the onset on, the plant tuple and fan tables of :func:`held_plant`, as the test cell uses
+them: a ``thermostat_stuck`` valve sends the fraction ``opening`` of the pump flow to the
+radiator whatever eq. (2.3) says (its band moved to ``-inf``; the wax and play states still
+follow ``T_e``), a ``fan_stopped`` fan stands still and draws no hydraulic power (fan tables
+of zeros: eq. (2.2) keeps its ram-air term only). The onset is a breakpoint of the
+segments, so the step before it ends on it and none straddles it; the state, the
+controller's included, carries on across it, and the derivatives are taken afresh there.
+Sensor faults act on :class:`ecool.rig.TestCell` and have no place here.
+
 Without numba (a browser kernel, say) the same functions run as plain Python: the same
 arithmetic, the same results, about a hundred times slower.
 """
@@ -55,6 +65,7 @@ from scipy.interpolate import PchipInterpolator
 
 from .controllers import PID, POnly
 from .engine import coolant_flow, heat_input
+from .faults import with_breakpoint
 from .hydraulics import steady_drive_map
 from .parameters import PlantParameters
 
@@ -295,7 +306,8 @@ def _segment(segs, s, max_step):
 
 
 @_jit()
-def _run(segs, t_out, max_step, c, kv, x0, dx, c_omega, c_power, window, out, metrics):
+def _run(segs, t_out, max_step, c, kv, x0, dx, c_omega, c_power, window, out, metrics,
+         s_fault, faulty):
     """Integrate one run over the segments, sampling at ``t_out``.
 
     ``out`` (``len(t_out)`` x 12, or 0 rows) receives the samples of ``OUTPUT_NAMES``;
@@ -303,6 +315,8 @@ def _run(segs, t_out, max_step, c, kv, x0, dx, c_omega, c_power, window, out, me
     ``|e|``, and the hydraulic energy between the first samples at or after ``t0`` and
     ``t1`` (the rule of ``SimulationResult.mean_hydraulic_power``) with their times, and
     the number of RK4 steps. Samples between step ends are the steps' Hermite interpolants.
+    From segment ``s_fault`` on (``segs.shape[0]``: never) the plant is ``faulty``,
+    ``(c, x0, dx, c_omega, c_power)`` of :func:`held_plant` (module notes, plant faults).
     """
     k = (kv[0], kv[1], kv[2], kv[3] / kv[4], 1.0 / kv[4], kv[5], kv[6], kv[7], kv[8])
     # Every temperature at T_inf (Plant.initial_state); the PID's filter starts on the error,
@@ -317,6 +331,10 @@ def _run(segs, t_out, max_step, c, kv, x0, dx, c_omega, c_power, window, out, me
         j += 1
     total_steps = 0
     for s in range(segs.shape[0]):
+        if s == s_fault:
+            # the onset is this segment's start: the step before ends on it, and the
+            # state (the controller's included) carries on into the faulty plant
+            c, x0, dx, c_omega, c_power = faulty
         seg, n_steps, h = _segment(segs, s, max_step)
         if n_steps == 0:
             continue
@@ -375,7 +393,8 @@ def _run_many(segs, t_out, max_step, c, ks, x0, dx, c_omega, c_power, window, me
     for r in _prange(ks.shape[0]):
         k = (ks[r, 0], ks[r, 1], ks[r, 2], ks[r, 3], ks[r, 4], ks[r, 5], ks[r, 6], ks[r, 7],
              ks[r, 8])
-        _run(segs, t_out, max_step, c, k, x0, dx, c_omega, c_power, window, empty, metrics[r])
+        _run(segs, t_out, max_step, c, k, x0, dx, c_omega, c_power, window, empty, metrics[r],
+             segs.shape[0], (c, x0, dx, c_omega, c_power))
 
 
 # --- set-up in Python ------------------------------------------------------------------------
@@ -517,10 +536,13 @@ def sample_times(profile, t_end=None, dt_out=1.0):
     return t_out[t_out <= t_end + _EPS_T]
 
 
-def _setup(profile, params, t_end, dt_out, load_torque, max_step):
+def _setup(profile, params, t_end, dt_out, load_torque, max_step, fault=None):
     p = params or _THESIS
     t_out = sample_times(profile, t_end, dt_out)
     t_end = float(profile.t_end if t_end is None else t_end)
+    if fault is not None:       # a breakpoint at the onset: no step straddles it
+        fault.check_run(float(t_out[0]), t_end)
+        profile = with_breakpoint(profile, fault.onset)
     segs = _segments(profile, t_end, p, load_torque)
     return p, t_out, segs, _plant_tuple(p, profile.t_ref), fan_tables(p), _check_step(max_step)
 
@@ -571,15 +593,31 @@ def integrate(profile, controller, *, params=None, t_end=None, dt_out=1.0, load_
 
 
 def _integrate(profile, controller, *, params=None, t_end=None, dt_out=1.0, load_torque=0.0,
-               max_step=MAX_STEP):
+               max_step=MAX_STEP, fault=None):
     k = tuple(float(x) for x in controller_vector(controller))
     p, t_out, segs, c, (x0, dx, c_omega, c_power), h = _setup(profile, params, t_end, dt_out,
-                                                             load_torque, max_step)
+                                                             load_torque, max_step, fault)
+    healthy = (c, x0, dx, c_omega, c_power)
+    s_fault, faulty = _fault_phase(fault, segs, p, profile.t_ref, healthy)
     out = np.empty((len(t_out), _N_OUT))
     metrics = np.empty(_N_METRICS)
     _run(segs, t_out, h, c, k, x0, dx, c_omega, c_power,
-         np.array([t_out[0], t_out[-1]]), out, metrics)
+         np.array([t_out[0], t_out[-1]]), out, metrics, s_fault, faulty)
     return t_out, out, int(metrics[5])
+
+
+def _fault_phase(fault, segs, p, t_ref, healthy):
+    """The first segment of the faulty plant and that plant as ``_run`` takes it.
+
+    ``(segs.shape[0], healthy)`` without a fault; otherwise the first segment that starts at
+    the onset (``_setup`` split the profile there) and ``held_plant`` with the fault of
+    ``ecool.faults``: a thermostat stuck at its ``opening`` (``None`` for ``fan_stopped``)
+    or the fan at rest."""
+    if fault is None:
+        return segs.shape[0], healthy
+    c, tables = held_plant(p, t_ref, stuck_opening=fault.opening,
+                           fan_stopped=fault.kind == "fan_stopped")
+    return int(np.searchsorted(segs[:, 0], fault.onset - _EPS_T)), (c,) + tables
 
 
 def plant_states(plant, controller, profile, *, t_end=None, dt_out=1.0, load_torque=0.0,
@@ -588,8 +626,9 @@ def plant_states(plant, controller, profile, *, t_end=None, dt_out=1.0, load_tor
 
     Parameters
     ----------
-    plant : Plant
-        Must be the reduced, two-node plant without transport cells (thesis configuration).
+    plant : Plant or FaultyPlant
+        Must be the reduced, two-node plant without transport cells (thesis configuration),
+        healthy or with a plant fault of ``ecool.faults`` (module notes, plant faults).
     controller : PID or POnly
     profile : Profile
     t_end, dt_out, load_torque
@@ -602,7 +641,8 @@ def plant_states(plant, controller, profile, *, t_end=None, dt_out=1.0, load_tor
     t : numpy.ndarray
         Sample times [s].
     y : numpy.ndarray
-        Samples of ``plant.names`` followed by ``controller.state_names``.
+        Samples of ``plant.names`` followed by ``controller.state_names``; a faulty plant's
+        clock ``t_clock`` is the sample time (its rate is 1 from the profile's start).
     stats : dict
         ``steps`` and ``nfev`` (four right-hand sides per RK4 step), ``wall_s``.
 
@@ -611,6 +651,7 @@ def plant_states(plant, controller, profile, *, t_end=None, dt_out=1.0, load_tor
     ValueError
         For any other plant, or a state of the layout this loop does not integrate.
     """
+    from .faults import FaultyPlant
     from .plant import Plant
 
     options = {"fidelity": "reduced", "thermal": "two_node", "delay_cells": 0}
@@ -618,22 +659,25 @@ def plant_states(plant, controller, profile, *, t_end=None, dt_out=1.0, load_tor
         if getattr(plant, name) != wanted:
             raise ValueError(f"method='compiled' runs the reduced two-node plant without "
                              f"transport cells; got {name}={getattr(plant, name)!r}")
-    if type(plant) is not Plant:
+    if type(plant) not in (Plant, FaultyPlant):
         raise ValueError("method='compiled' runs the thesis configuration only; got "
                          f"{type(plant).__name__}")
+    fault = getattr(plant, "fault", None)
     started = time.perf_counter()
     t, y, steps = _integrate(profile, controller, params=plant.params, t_end=t_end,
                              dt_out=dt_out, load_torque=load_torque,
-                             max_step=MAX_STEP if max_step is None else max_step)
+                             max_step=MAX_STEP if max_step is None else max_step, fault=fault)
     wall = time.perf_counter() - started
-    index = {name: k for k, name in enumerate(OUTPUT_NAMES)}
+    columns = dict(zip(OUTPUT_NAMES, y.T))
+    if fault is not None:
+        columns["t_clock"] = t
     layout = tuple(plant.names) + tuple(controller.state_names)
-    missing = [name for name in layout if name not in index]
+    missing = [name for name in layout if name not in columns]
     if missing:
         raise ValueError(f"method='compiled' does not integrate the state(s) {missing}")
-    return t, y[:, [index[name] for name in layout]], {"steps": steps, "nfev": 4 * steps,
-                                                          "njev": 0, "pieces": 0,
-                                                          "mode_switches": 0, "wall_s": wall}
+    return t, np.column_stack([columns[name] for name in layout]), {
+        "steps": steps, "nfev": 4 * steps, "njev": 0, "pieces": 0, "mode_switches": 0,
+        "wall_s": wall}
 
 
 def run_metrics(profile, controllers, window, *, params=None, t_end=None, dt_out=1.0,

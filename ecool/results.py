@@ -220,9 +220,9 @@ class SimulationResult:
         it grows with the solver's error and with any inconsistency between the
         temperatures and the flows. A result without a dense trajectory (the compiled loop)
         integrates the same flows recomputed on the output grid by the trapezoid rule,
-        split at every profile breakpoint (the inputs jump there; an end between two
-        samples takes the states interpolated linearly): about 1e-7 of the heat in on 1 s
-        samples, the rule's error on the flows' curvature.
+        split at every profile breakpoint (the inputs jump there, and so do the flows at a
+        fault's onset; an end between two samples takes the states interpolated linearly):
+        about 1e-7 of the heat in on 1 s samples, the rule's error on the flows' curvature.
 
         Returns
         -------
@@ -259,12 +259,17 @@ class SimulationResult:
         names = list(traj.plant.names) + list(traj.law.state_names)
         y = np.array([self.states[name] for name in names])
         total = dict.fromkeys(("q_in",) + _OUT_FLOWS, 0.0)
+        clock = traj.plant.index.get("t_clock")
         for t0, t1, w0, w1, v0, v1 in traj.profile.segments(float(t[-1])):
             lo, hi = max(t0, float(t[0])), t1
             if hi <= lo:
                 continue
             nodes = np.r_[lo, t[(t > lo + _SAME_T) & (t < hi - _SAME_T)], hi]
             states = np.array([np.interp(nodes, t, row) for row in y])
+            if clock is not None:
+                # a fault's onset is a breakpoint (ecool.faults): at its end node a segment's
+                # flows are its own, the left limit, so the clock there reads inside it
+                states[clock, -1] = 0.5 * (nodes[-2] + nodes[-1])
             frac = (nodes - t0) / (t1 - t0)
             flows = _sampled_flows(traj, states, w0 + (w1 - w0) * frac, v0 + (v1 - v0) * frac)
             for name in total:

@@ -101,9 +101,10 @@ def simulate(profile, controller=TABLE_A1_PID, *, params=None, fidelity="reduced
         Absolute tolerance; default scaled per state (1e-6 K, 1e-9 A, 1e-12 m, 1 Pa, ...).
     method : {'LSODA', 'BDF', 'Radau', 'compiled'}
         ``"compiled"``: the fixed-step compiled loop of ``ecool.fastloop`` (reduced two-node
-        plant, PID or P-only), or with ``fidelity="full"`` that of ``ecool.fastloop_full``
-        (two-node plant, PID or P-only); ``rtol`` and ``atol`` do not apply, their errors
-        against this adaptive path are in ``docs/validation.md``. Otherwise the ``solve_ivp`` method. The
+        plant, PID or P-only, healthy or with a plant fault), or with ``fidelity="full"``
+        that of ``ecool.fastloop_full`` (two-node plant, PID or P-only, no fault); ``rtol``
+        and ``atol`` do not apply, their errors against this adaptive path are in
+        ``docs/validation.md``. Otherwise the ``solve_ivp`` method. The
         default LSODA (ODEPACK) switches between Adams and BDF as
         stiffness comes and goes (the full fidelity is stiff while the fan runs); ``"BDF"``
         and ``"Radau"`` use the plant's Jacobian sparsity. Measured on test 1 at rtol 1e-6:
@@ -120,10 +121,14 @@ def simulate(profile, controller=TABLE_A1_PID, *, params=None, fidelity="reduced
         the step that keeps every Table A.2 test within
         ``ecool.validation.COMPILED_TOLERANCE_K`` of the reference (``docs/validation.md``).
     fault : Fault, optional
-        A thermostat or fan fault of ``ecool.faults`` from its onset on (thesis
-        configuration, adaptive methods; sensor faults act on ``ecool.rig.TestCell``). The
-        integration is split at the onset; the result carries the plant's clock as the state
-        ``t_clock``.
+        A thermostat or fan fault of ``ecool.faults`` (``PLANT_KINDS``: the failure modes of
+        the thesis's future work (d), Section 4.2) from its onset on, in the thesis
+        configuration; sensor faults act on ``ecool.rig.TestCell``. The adaptive methods
+        run it at either fidelity (``fan_stopped``: reduced only), ``method="compiled"`` at
+        reduced fidelity (``ecool.fastloop``, module notes; its error against the adaptive
+        path with the same fault is in ``docs/validation.md``). The integration is split at
+        the onset, so no step straddles it; the result carries the plant's clock as the
+        state ``t_clock``.
 
     Returns
     -------
@@ -234,8 +239,9 @@ def _faulted(fault, plant, profile, t_end, method):
         raise ValueError(f"fault must be an ecool.faults.Fault; got {fault!r}")
     if type(plant) is not Plant:
         raise ValueError("faults apply to the thesis configuration")
-    if method == "compiled":
-        raise ValueError("faults run on the adaptive path; method 'compiled' has none")
+    if method == "compiled" and plant.fidelity == "full":
+        raise ValueError("method='compiled' runs faults at reduced fidelity only; got "
+                         "fidelity='full' (use the adaptive path)")
     fault.check_run(float(profile.t[0]), t_end)
     faulty = FaultyPlant(fault, float(profile.t[0]), plant.params, plant.fidelity,
                          plant.delay_cells, plant.thermal)

@@ -15,6 +15,7 @@ from .controllers import POnly, TABLE_A1_P_ONLY, TABLE_A1_PID, controller_for_te
 from .derivations import HEAT_INPUT_POINTS, TABLE_2_3
 from .engine import heat_input
 from .fastloop import MAX_STEP
+from .faults import Fault
 from .fastloop_full import DRIVE_SUBSTEPS, MAX_STEP as FULL_MAX_STEP
 from .parameters import PlantParameters
 from .profiles import engine_test
@@ -23,7 +24,7 @@ from .units import rpm_to_rad_s
 
 __all__ = ["Target", "TABLE_2_1", "validation_targets", "format_table", "write_report",
            "DELAY_CELLS", "p_only_explanation", "compiled_errors", "compiled_full_errors",
-           "COMPILED_TOLERANCE_K"]
+           "compiled_fault_errors", "COMPILED_TOLERANCE_K", "COMPILED_FAULTS"]
 
 # Table 2.1: test -> (event time [s], engine speed [rpm], |e_Te| [K]).
 TABLE_2_1 = {1: (2323, 1935, 0.25), 2: (2717, 2308, 0.32), 3: (2694, 2143, 0.44),
@@ -34,6 +35,13 @@ DELAY_CELLS = 40          # transport cells of the delay model (converged: see t
 _WINDOW = 50.0            # s, half-width of the window around a Table 2.1 event time
 COMPILED_TOLERANCE_K = 0.003   # compiled loop against the adaptive reference, max |dT_e|
 COMPILED_COARSE_STEP = 2.5     # s: the coarser step reported beside the default (benchmarks)
+COMPILED_FAULTS = ((1, "thermostat_stuck@1300,opening=0"), (1, "thermostat_stuck@1400,opening=0.9"),
+                   (1, "fan_stopped@2100"), (1, "fan_stopped@2250.37"),
+                   (5, "thermostat_stuck@3100.5,opening=0"), (5, "thermostat_stuck@900,opening=0.9"),
+                   (5, "fan_stopped@2200"))
+"""Plant faults of ``ecool.faults`` (``Fault.parse`` text) on which the compiled loop is held
+to the adaptive path: each kind on test 1 (no ram air) and test 5 (ram air from 2910 s), at
+idle and at high speed, one onset off the 1 s grid each."""
 
 
 @dataclass(frozen=True)
@@ -146,22 +154,27 @@ def validation_targets(params=None):
                       "-", f"max \\|dT_e\\| = {diff:.3f} K", "0.05 K", diff <= 0.05))
     runs["test1_pid_five_node"] = simulate(engine_test(1), TABLE_A1_PID, params=p,
                                            thermal="five_node")
-    for key, errors, name, note in (
-            ("compiled_errors", compiled_errors, "compiled loop",
+    for key, errors, name, scope, note in (
+            ("compiled_errors", compiled_errors, "compiled loop", "tests 1-10",
              "the matched accuracy of benchmarks/bench_ecool.py"),
             ("compiled_full_errors", compiled_full_errors, "compiled full-fidelity loop",
-             "as the reduced compiled loop; full and reduced differ by 8-58 mK")):
+             "tests 1-10", "as the reduced compiled loop; full and reduced differ by 8-58 mK"),
+            ("compiled_fault_errors", compiled_fault_errors, "compiled loop with a plant fault",
+             f"{len(COMPILED_FAULTS)} faults on tests 1 and 5", "as the healthy compiled loop")):
         rows = runs[key] = errors(p)
         worst = max(rows, key=lambda r: r[2])
-        out.append(Target(f"{name} against the adaptive path, tests 1-10",
+        out.append(Target(f"{name} against the adaptive path, {scope}",
                           "design: simulator core", "-",
                           f"max \\|dT_e\\| = {1e3 * worst[2]:.1f} mK (test {worst[0]})",
                           f"{1e3 * COMPILED_TOLERANCE_K:.0f} mK ({note})",
                           worst[2] <= COMPILED_TOLERANCE_K))
     runs["test1_pid_full_compiled"] = simulate(engine_test(1), TABLE_A1_PID, params=p,
                                                fidelity="full", method="compiled")
+    runs["test1_pid_fan_stopped_compiled"] = simulate(engine_test(1), TABLE_A1_PID, params=p,
+                                                      method="compiled",
+                                                      fault=Fault.parse("fan_stopped@2100"))
     for key in ("test1_pid", "test1_pid_full", "test1_pid_full_compiled", "test1_pid_delay",
-                "test1_pid_five_node"):
+                "test1_pid_five_node", "test1_pid_fan_stopped_compiled"):
         bal = runs[key].energy_balance()
         out.append(Target(f"energy closes ({key})", "first law", "0",
                           f"{bal['relative']:.1e} of heat in", "1e-6 of heat in",
@@ -192,6 +205,33 @@ def compiled_errors(params=None):
                      float(np.max(np.abs(run["T_e_K"] - ref["T_e_K"]))),
                      float(np.max(np.abs(run["omega_fan_rpm"] - ref["omega_fan_rpm"]))),
                      float(np.max(np.abs(coarse["T_e_K"] - ref["T_e_K"])))))
+    return rows
+
+
+def compiled_fault_errors(params=None):
+    """The compiled loop with a plant fault against the adaptive path with the same fault.
+
+    Each fault of ``COMPILED_FAULTS`` (``ecool.faults``, the thesis's future work (d),
+    Section 4.2) on its Table A.2 test under the test's Table A.1 controller, the whole
+    test; the reference is the adaptive path at rtol 1e-9.
+
+    Parameters
+    ----------
+    params : PlantParameters, optional
+        The plant's parameters (default: the thesis values), for both paths.
+
+    Returns
+    -------
+    list of tuple
+        ``(test, fault text, max |dT_e| [K], max |d omega_fan| [rpm])``.
+    """
+    rows = []
+    for test, text in COMPILED_FAULTS:
+        prof, ctrl, fault = engine_test(test), controller_for_test(test), Fault.parse(text)
+        ref = simulate(prof, ctrl, params=params, rtol=1e-9, fault=fault)
+        run = simulate(prof, ctrl, params=params, method="compiled", fault=fault)
+        rows.append((test, text, float(np.max(np.abs(run["T_e_K"] - ref["T_e_K"]))),
+                     float(np.max(np.abs(run["omega_fan_rpm"] - ref["omega_fan_rpm"])))))
     return rows
 
 
@@ -440,6 +480,16 @@ def write_report(path, figures_dir=None, params=None):
         "|---|---|---|---|---|",
         *[f"| {t} | {c} | {1e3 * de:.2f} | {dw:.2f} | {1e3 * dc:.2f} |"
           for t, c, de, dw, dc in runs["compiled_errors"]],
+        "",
+        "**Compiled loop with a plant fault.** `simulate(..., fault=..., method=\"compiled\")` "
+        "(`ecool.fastloop`: from the onset on the faulty plant, the onset a breakpoint of the "
+        "steps) against the adaptive path with the same fault at rtol 1e-9, over the whole "
+        "test under its Table A.1 controller:",
+        "",
+        "| test | fault | max \\|dT_e\\| [mK] | max \\|d omega_fan\\| [rpm] |",
+        "|---|---|---|---|",
+        *[f"| {t} | `{f}` | {1e3 * de:.2f} | {dw:.2f} |"
+          for t, f, de, dw in runs["compiled_fault_errors"]],
         "",
         "**Compiled loop, full fidelity.** `simulate(..., fidelity=\"full\", "
         "method=\"compiled\")` (`ecool.fastloop_full`: the slow states on the RK4 above, "

@@ -198,7 +198,8 @@ def test_numpy_fallback_gives_the_compiled_results(tmp_path):
     ({"thermal": "five_node"}, "thermal='five_node'"),
     ({"delay_cells": 4}, "delay_cells=4"),
     ({"configuration": "future"}, "configuration='thesis'"),
-    ({"fault": Fault("fan_stopped", 100.0)}, "faults run on the adaptive path"),
+    ({"fault": Fault("thermostat_stuck", 50.0, opening=0.5)},
+     "method='compiled' runs faults at reduced fidelity only"),
     ({"max_step": 0.0}, "max_step must be"),
 ])
 def test_unsupported_options_are_refused_naming_them(options, message):

@@ -14,10 +14,12 @@ import pytest
 
 from ecool import POnly, PlantParameters, Profile, TABLE_A1_PID, engine_test, simulate
 from ecool.cli import main
+from ecool.controllers import controller_for_test
 from ecool.engine import coolant_flow, heat_input
 from ecool.faults import Fault, FaultError, FaultyPlant, with_breakpoint
 from ecool.rig import MeasurementChain, TestCell
 from ecool.units import rpm_to_rad_s
+from ecool.validation import COMPILED_FAULTS, COMPILED_TOLERANCE_K
 
 C_E, C_R = 54e3, 44e3            # J/K, Table 2.2
 P = PlantParameters()
@@ -60,7 +62,9 @@ def test_fan_stopped_keeps_the_heat_and_pins_the_pid(healthy):
     late = run.window(2340.0, 2400.0)
     slope = np.polyfit(run.t[late], run["T_e_K"][late], 1)[0]
     assert slope == pytest.approx(q_high / (C_E + C_R), rel=1e-3)
-    assert run.energy_balance()["relative"] < 1e-6
+    # the trapezoid rule on the 1 s samples: 1.8e-6 of the heat in after the fan stops on
+    # test 5, 1.1e-7 on 0.25 s samples (its error, as dt squared; results.energy_balance)
+    assert run.energy_balance()["relative"] < 2e-6
 
 
 def test_stuck_open_settles_where_the_ram_air_alone_balances_q_in():
@@ -136,15 +140,69 @@ def test_parse_reads_every_parameter():
 @pytest.mark.parametrize("fault, kwargs, message", [
     (Fault("fan_stopped", 3000.0), {}, r"outside the run \[0, 2888\) s"),
     (Fault("fan_stopped", 100.0), {"t_end": 100.0}, "outside the run"),
-    (Fault("fan_stopped", 100.0), {"method": "compiled"}, "adaptive path"),
+    (Fault("sensor_stuck", 100.0), {"method": "compiled"}, "measurement chain"),
+    (Fault("thermostat_stuck", 100.0, opening=0.5), {"method": "compiled", "fidelity": "full"},
+     "method='compiled' runs faults at reduced fidelity only"),
+    (Fault("fan_stopped", 100.0), {"method": "compiled", "thermal": "five_node"},
+     "got thermal='five_node'"),
     (Fault("fan_stopped", 100.0), {"fidelity": "full"}, "reduced fidelity only"),
     (Fault("sensor_stuck", 100.0), {}, "measurement chain"),
     (Fault("fan_stopped", 100.0), {"configuration": "future"}, "thesis configuration"),
     ("fan_stopped@100", {}, "must be an ecool.faults.Fault"),
 ])
 def test_simulate_refuses_a_fault_it_cannot_run(fault, kwargs, message):
-    with pytest.raises(ValueError, match=message):
+    with pytest.raises(ValueError, match=message) as err:
         simulate(engine_test(1), TABLE_A1_PID, fault=fault, **kwargs)
+    assert "\n" not in str(err.value)
+
+
+@pytest.mark.parametrize("test, text", COMPILED_FAULTS)
+def test_compiled_fault_runs_follow_the_adaptive_path(test, text):
+    prof, ctrl, fault = engine_test(test), controller_for_test(test), Fault.parse(text)
+    ref = simulate(prof, ctrl, rtol=1e-9, fault=fault)
+    run = simulate(prof, ctrl, method="compiled", fault=fault)
+    np.testing.assert_array_equal(run.t, ref.t)
+    assert np.max(np.abs(run["T_e_K"] - ref["T_e_K"])) < COMPILED_TOLERANCE_K
+    # T_r as the healthy loop is held to (tests/test_fastloop.py): 4 mK on test 5, faulty or not
+    assert np.max(np.abs(run["T_r_K"] - ref["T_r_K"])) < 0.010
+    # the controller's states carry on across the onset: their difference from the
+    # reference changes there by no more than the T_e tolerance (the integral term through
+    # the output, ki I_e against kp e). Not its size: where the output saturates, the time
+    # the integrator freezes moves I_e by up to 1 K s in the healthy runs too (the clamp is
+    # a kink), before some onsets.
+    k = int(np.searchsorted(run.t, fault.onset))       # the first sample from the onset on
+    for name, scale in (("I_e", ctrl.ki / ctrl.kp), ("e_filt", 1.0)):
+        d = run.states[name] - ref.states[name]
+        assert scale * np.max(np.abs(d[k:k + 5] - d[k - 1])) < COMPILED_TOLERANCE_K, name
+    # the fault shows in the result's signals as on the adaptive path
+    for name in ("phi", "omega_fan_rpm", "P_sys_kW"):
+        on = run.t >= fault.onset
+        np.testing.assert_array_equal(run[name][on] == 0.0, ref[name][on] == 0.0)
+    # the layout of the adaptive faulty run, which is the healthy compiled one's and the clock
+    assert list(run.states) == list(ref.states)
+    assert set(run.states) == set(simulate(prof, ctrl, method="compiled", t_end=60.0).states) \
+        | {"t_clock"}
+    # the trapezoid rule on the 1 s samples: 1.8e-6 of the heat in after the fan stops on
+    # test 5, 1.1e-7 on 0.25 s samples (its error, as dt squared; results.energy_balance)
+    assert run.energy_balance()["relative"] < 2e-6
+
+
+def test_compiled_cuts_its_step_at_the_onset():
+    # Stuck closed at an onset between the 1 s steps of the idle stage: from there eq. (2.1)
+    # is C_e dT_e/dt = Q_in, a ramp through T_e at the onset, which RK4 and the samples'
+    # Hermite interpolants follow to rounding only if a step ends on the onset and the next
+    # starts from the faulty plant's derivatives; a straddling step mixes in the open valve.
+    onset = 1300.37
+    fault = Fault("thermostat_stuck", onset, opening=0.0)
+    run = simulate(engine_test(1), TABLE_A1_PID, t_end=2000.0, method="compiled", fault=fault)
+    ref = simulate(engine_test(1), TABLE_A1_PID, t_end=2000.0, rtol=1e-9, fault=fault)
+    after = run.t > onset
+
+    def at_onset(r):
+        return r["T_e_K"][after] - Q_IDLE / C_E * (r.t[after] - onset)
+    assert np.ptp(at_onset(run)) < 1e-9
+    assert at_onset(run)[0] == pytest.approx(np.mean(at_onset(ref)), abs=COMPILED_TOLERANCE_K)
+    assert np.all(run["phi"][after] == 0.0) and run["phi"][run.t < onset][-1] > 0.0
 
 
 def test_cli_fault_errors_exit_2_with_one_line(tmp_path, capsys):
