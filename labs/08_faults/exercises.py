@@ -4,7 +4,8 @@ Every expected value comes from ``ecool.diagnosis`` (the reference methods the s
 re-write, all forbidden in every question), the threshold of q7 too (computed on the same
 seeded runs as the handout's), so grading never runs the master. Fault runs come from ``ecool.simulate`` with the faults
 of ``ecool.faults`` (engine test 1 of Table A.2 under the Table A.1 PID, reduced fidelity,
-the adaptive path, the only one with faults); their measured ``T_e`` adds seeded noise; speed logs come from
+the compiled loop as in the handout, within ``ecool.validation.COMPILED_TOLERANCE_K`` of the
+adaptive path with the same fault); their measured ``T_e`` adds seeded noise; speed logs come from
 ``ecool.rig.TestCell`` with fixed seeds. Times in seconds [s], temperatures in kelvin [K],
 speeds in rpm and m/s. The
 written answer of Part F (q8) is marked by hand: its rubric is the master's marking guide.
@@ -32,7 +33,8 @@ NOISE_K = 0.1
 
 def _truth(fault):
     """Plant T_e [K] of test 1 up to T_END, once a second, with ``fault`` (None: healthy)."""
-    return simulate(engine_test(1), TABLE_A1_PID, t_end=T_END, fault=fault)["T_e_K"]
+    return simulate(engine_test(1), TABLE_A1_PID, t_end=T_END, fault=fault,
+                    method="compiled")["T_e_K"]
 
 
 def _measured(truth, seed):
@@ -115,7 +117,8 @@ LAB = Lab(
     preload=["ecool", "ecool.faults", "ecool.diagnosis", "ecool.rig", "ecool.profiles",
              "ecool.engine", "ecool.units", "ecool.parameters", "matplotlib",
              "matplotlib.pyplot"],
-    # one short run of the compiled loop (the handout's healthy cruise uses it): every
+    # one short run of the compiled loop (every simulation of the handout uses it, its fault
+    # runs the same machine code: the faulty plant is data, not another signature): every
     # sandbox inherits its machine code
     warm="from ecool.profiles import engine_test\nfrom ecool.simulate import simulate\n"
          "simulate(engine_test(1), t_end=60.0, method='compiled')",
