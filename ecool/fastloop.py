@@ -19,8 +19,10 @@ once; its step also takes the DAQ ticks of :class:`ecool.rig.TestCell` (``held_*
   reference plant;
 * controller (Appendix C, Table A.1): PID :math:`u = K_P e + K_I I + K_D (e - e_f)/t_f` with
   a first-order derivative filter and clamping anti-windup (the integrator holds while the
-  output is saturated and the error drives it further), or P-only :math:`u = b + K_P e`;
-  both limited to the 0-10 V of the DAC;
+  output is saturated and the error drives it further), or P-only :math:`u = b + K_P e`,
+  or the LQR state feedback of :class:`ecool.linearize.StateFeedback` (thesis future work a,
+  Section 4.2) :math:`u = V_f^* - k_e (T_e - T_e^*) - k_r (T_r - T_r^*)`; each limited to its
+  output range, the 0-10 V of the DAC;
 * energy quadratures: :math:`\\dot E_{in} = Q_{in}`, :math:`\\dot E_{out} = Q_{air}`,
   :math:`\\dot E_{hyd} = P_L Q_L` (the integrand of eq. 2.19).
 
@@ -56,6 +58,7 @@ from scipy.interpolate import PchipInterpolator
 from .controllers import PID, POnly
 from .engine import coolant_flow, heat_input
 from .hydraulics import steady_drive_map
+from .linearize import StateFeedback
 from .parameters import PlantParameters
 
 try:
@@ -115,7 +118,10 @@ _prange = numba.prange if numba is not None else range
 # 6 T_low, 7 T_high, 8 psi, 9 1/tau_thermostat, 10 hysteresis, 11 1/tau_play, 12 t_ref,
 # 13 psi/(T_high - T_low).
 # Controller tuple k (in the kernel): 0 kind (1 PID, 0 P-only), 1 kp, 2 ki, 3 kd/t_f, 4 1/t_f,
-# 5 u_min, 6 u_max, 7 anti-windup (1/0), 8 bias (controller_vector has kd and t_f).
+# 5 u_min, 6 u_max, 7 anti-windup (1/0), 8 bias (controller_vector has kd and t_f). Kind 2,
+# state feedback, in the same nine slots (so that every kind is one compiled signature, and a
+# sweep can mix them): 1 k_e, 2 k_r, 3 T_e* (t_f = 1, so that kd/t_f is T_e* exactly),
+# 5 u_min, 6 u_max, 7 T_r*, 8 V_f*.
 # Segment rows: (t0, t1, Q_in(t0), dQ_in/dt, m_c(t0), dm_c/dt, V(t0), dV/dt).
 # Fan tables: uniform voltage grid x0 + j dx, PCHIP coefficients.
 
@@ -138,15 +144,33 @@ def _fan(u, x0, dx, c_omega, c_power):
 
 
 @_jit(inline=True)
-def _output(y, c, k):
-    """Controller output [V] and the integrator rate (clamped) at state ``y``."""
+def _raw_output(y, c, k):
+    """Controller output [V] at state ``y`` before the limits: the PID or P-only law of
+    Appendix C, Table A.1, or the state feedback of ``ecool.linearize.StateFeedback.output``
+    (thesis future work a), in its operations and their order."""
+    if k[0] == 2.0:
+        return k[8] - k[1] * (y[0] - k[3]) - k[2] * (y[1] - k[7])
     e = y[0] - c[12]
     if k[0] == 1.0:
-        raw = k[1] * e + k[2] * y[7] + k[3] * (e - y[8])
-    else:
-        raw = k[8] + k[1] * e
+        return k[1] * e + k[2] * y[7] + k[3] * (e - y[8])
+    return k[8] + k[1] * e
+
+
+@_jit(inline=True)
+def _clamps(k):
+    """Whether the controller holds its integrator while saturated: a PID with anti-windup
+    (slot 7 is T_r* for state feedback)."""
+    return k[0] == 1.0 and k[7] == 1.0
+
+
+@_jit(inline=True)
+def _output(y, c, k):
+    """Controller output [V], limited as ``StateFeedback.saturate`` and the DAC, and the
+    integrator rate (clamped) at state ``y``."""
+    e = y[0] - c[12]
+    raw = _raw_output(y, c, k)
     u = min(max(raw, k[5]), k[6])
-    held = k[7] == 1.0 and ((raw < k[5] and e < 0.0) or (raw > k[6] and e > 0.0))
+    held = _clamps(k) and ((raw < k[5] and e < 0.0) or (raw > k[6] and e > 0.0))
     return u, (0.0 if held else e)
 
 
@@ -273,12 +297,9 @@ def _regime(y, c, k):
     t_p, gap, e = y[3], y[2] - y[3], y[0] - c[12]
     phi_side = 0 if t_p <= c[6] else (2 if t_p >= c[7] else 1)
     play_side = 0 if gap < -c[10] else (2 if gap > c[10] else 1)
-    if k[0] == 1.0:
-        raw = k[1] * e + k[2] * y[7] + k[3] * (e - y[8])
-    else:
-        raw = k[8] + k[1] * e
+    raw = _raw_output(y, c, k)
     u_side = 0 if raw < k[5] else (2 if raw > k[6] else 1)
-    clamp_side = 0 if u_side == 1 or k[7] != 1.0 else (1 if e > 0.0 else 2)
+    clamp_side = 0 if u_side == 1 or not _clamps(k) else (1 if e > 0.0 else 2)
     return phi_side + 3 * play_side + 9 * u_side + 27 * clamp_side
 
 
@@ -439,17 +460,21 @@ def controller_vector(controller):
 
     Parameters
     ----------
-    controller : PID or POnly
+    controller : PID or POnly or StateFeedback
+        A :class:`ecool.linearize.StateFeedback` itself (a subclass may change its law) with
+        two finite gains and a finite operating point.
 
     Returns
     -------
     numpy.ndarray
-        ``(kind, kp, ki, kd, t_f, u_min, u_max, anti_windup, bias)``.
+        ``(kind, kp, ki, kd, t_f, u_min, u_max, anti_windup, bias)``; for state feedback
+        ``(2, k_e, k_r, T_e*, 1, u_min, u_max, T_r*, V_f*)`` (module notes).
 
     Raises
     ------
     ValueError
-        For any other controller (state feedback runs on the adaptive path only).
+        For any other controller (those run on the adaptive path only), or state feedback
+        whose gain is not two finite numbers or whose operating point is not finite.
     """
     if isinstance(controller, PID):
         return np.array([1.0, controller.kp, controller.ki, controller.kd, controller.t_f,
@@ -457,8 +482,34 @@ def controller_vector(controller):
     if isinstance(controller, POnly):
         return np.array([0.0, controller.kp, 0.0, 0.0, 1.0, controller.u_min, controller.u_max,
                          0.0, controller.bias])
-    raise ValueError(f"the compiled loop runs PID and POnly controllers; got "
+    if type(controller) is StateFeedback:
+        return _feedback_vector(controller)
+    raise ValueError(f"the compiled loop runs PID, POnly and StateFeedback controllers; got "
                      f"{type(controller).__name__} (use the adaptive path)")
+
+
+def _feedback_vector(controller):
+    """``controller_vector`` of a ``StateFeedback``, its gain and operating point checked."""
+    gain = _finite(lambda: controller.gain, 2)
+    if gain is None:
+        raise ValueError(f"StateFeedback gain must be two finite numbers (k_e, k_r) [V/K] for "
+                         f"the compiled loop; got {controller.gain!r}")
+    op = controller.op
+    point = _finite(lambda: (op.T_e, op.T_r, op.v_f), 3)
+    if point is None:
+        raise ValueError(f"StateFeedback op must hold finite T_e, T_r [K] and v_f [V] for the "
+                         f"compiled loop; got {op!r}")
+    return np.array([2.0, gain[0], gain[1], point[0], 1.0, controller.u_min, controller.u_max,
+                     point[1], point[2]])
+
+
+def _finite(values, n):
+    """``values()`` as ``n`` finite floats, or None if it is anything else."""
+    try:
+        x = np.asarray(values(), dtype=float).reshape(-1)
+    except (AttributeError, TypeError, ValueError):
+        return None
+    return x if x.shape == (n,) and np.all(np.isfinite(x)) else None
 
 
 def _segments(profile, t_end, p, load_torque):
@@ -533,7 +584,7 @@ def integrate(profile, controller, *, params=None, t_end=None, dt_out=1.0, load_
     ----------
     profile : Profile
         Engine speed and ram-air history with set point.
-    controller : PID or POnly
+    controller : PID or POnly or StateFeedback
     params : PlantParameters, optional
     t_end : float, optional
         End time [s]; default ``profile.t_end``.
@@ -555,7 +606,7 @@ def integrate(profile, controller, *, params=None, t_end=None, dt_out=1.0, load_
     Raises
     ------
     ValueError
-        For a controller other than PID or POnly, or a bad ``t_end``, ``dt_out`` or
+        For a controller :func:`controller_vector` refuses, or a bad ``t_end``, ``dt_out`` or
         ``max_step``.
 
     Examples
@@ -590,7 +641,7 @@ def plant_states(plant, controller, profile, *, t_end=None, dt_out=1.0, load_tor
     ----------
     plant : Plant
         Must be the reduced, two-node plant without transport cells (thesis configuration).
-    controller : PID or POnly
+    controller : PID or POnly or StateFeedback
     profile : Profile
     t_end, dt_out, load_torque
         As for :func:`integrate`.

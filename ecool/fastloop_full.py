@@ -398,6 +398,9 @@ def integrate(profile, controller, *, params=None, t_end=None, dt_out=1.0, load_
     (2889, True)
     """
     k = tuple(float(x) for x in controller_vector(controller))
+    if k[0] == 2.0:     # this loop's _raw_output and _raw_rate have the PID and P-only laws only
+        raise ValueError("fidelity='full' with method='compiled' runs PID and POnly "
+                         "controllers; got StateFeedback (use the adaptive path)")
     p, t_out, segs, c, _, h = _setup(profile, params, t_end, dt_out, load_torque, max_step)
     x0, dx, c_kff, c_bff = _flow_force_tables(p)
     out = np.empty((len(t_out), _N_OUT))

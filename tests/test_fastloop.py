@@ -23,12 +23,15 @@ import pytest
 from ecool import fastloop
 from ecool.controllers import PID, POnly, TABLE_A1_P_ONLY, TABLE_A1_PID, controller_for_test
 from ecool.engine import heat_input
+from ecool.future import lqr_future_controller
 from ecool.hydraulics import steady_drive_map
+from ecool.linearize import StateFeedback, lqr_controller
 from ecool.parameters import PlantParameters
 from ecool.plant import Plant
 from ecool.profiles import Profile, TABLE_A2, engine_test
 from ecool.simulate import simulate
 from ecool.units import rpm_to_rad_s
+from ecool.validation import COMPILED_TOLERANCE_K
 
 P = PlantParameters()
 TOLERANCE_K = 0.010
@@ -153,13 +156,77 @@ def test_unclamped_pid_and_manual_reset_follow_the_reference():
         assert np.max(np.abs(run["T_e_K"] - ref["T_e_K"])) < TOLERANCE_K
 
 
+# LQR designs of ecool.linearize (q on T_e and T_r deviations, r on the voltage): lab 6's
+# gentle design priced by the fan's power (r = 8.2, never saturated), the default and a stiff
+# one that saturates at both limits.
+LQR_DESIGNS = [((1.0, 0.0), 8.2), ((1.0, 0.1), 1.0), ((10.0, 1.0), 0.1)]
+
+
+@pytest.mark.parametrize("test", [1, 5])
+@pytest.mark.parametrize("q, r", LQR_DESIGNS)
+def test_state_feedback_matches_the_adaptive_reference(test, q, r):
+    prof = engine_test(test)
+    ctrl = lqr_controller(prof, q=q, r=r)
+    ref = simulate(prof, ctrl, rtol=1e-9)
+    run = simulate(prof, ctrl, method="compiled")
+    np.testing.assert_array_equal(run.t, ref.t)
+    assert np.max(np.abs(run["T_e_K"] - ref["T_e_K"])) < COMPILED_TOLERANCE_K
+    assert np.max(np.abs(run["T_r_K"] - ref["T_r_K"])) < COMPILED_TOLERANCE_K
+
+
+def test_state_feedback_output_is_the_adaptive_law_at_every_sample():
+    # The kernel's valve voltage at each sample is StateFeedback.saturate(output(...)) of the
+    # adaptive path at the same T_e and T_r; the stiff design with a 6 V ceiling spends time
+    # at both limits (the fan needs some 7 V at the light load).
+    ctrl = dataclasses.replace(lqr_controller(engine_test(1), q=(10.0, 1.0), r=0.1), u_max=6.0)
+    t, y = fastloop.integrate(engine_test(1), ctrl)
+    law = [ctrl.saturate(ctrl.output(row[:2], engine_test(1).t_ref)) for row in y]
+    np.testing.assert_array_equal(y[:, 9], law)
+    assert (y[:, 9] == 0.0).any() and (y[:, 9] == 6.0).any()
+
+
+def test_metrics_of_a_mixed_batch_follow_each_compiled_run():
+    # One parallel call runs PID and LQR rows side by side, each as its own compiled run.
+    prof, window = engine_test(1), (2273.0, 2373.0)
+    ctrls = [TABLE_A1_PID, lqr_controller(prof, q=(1.0, 0.0), r=8.2), TABLE_A1_P_ONLY]
+    m = fastloop.run_metrics(prof, np.array([fastloop.controller_vector(c) for c in ctrls]),
+                             window)
+    for row, ctrl in zip(m, ctrls):
+        run = simulate(prof, ctrl, method="compiled")
+        assert row[:2] == pytest.approx(run.steady_state_error(*window), rel=1e-12)
+        assert row[2] / (row[4] - row[3]) == pytest.approx(run.mean_hydraulic_power(*window),
+                                                           rel=1e-12)
+
+
+class _Tuned(StateFeedback):
+    """A subclass may change the law, which the kernel could not follow."""
+
+
+_LQR = lqr_controller(engine_test(1))
+
+
+@pytest.mark.parametrize("ctrl, match", [
+    (dataclasses.replace(_LQR, gain=(1.0,)), "StateFeedback gain must be two finite"),
+    (dataclasses.replace(_LQR, gain=(1.0, float("nan"))), "StateFeedback gain must be two"),
+    (dataclasses.replace(_LQR, gain="k"), "StateFeedback gain must be two finite"),
+    (dataclasses.replace(_LQR, op=dataclasses.replace(_LQR.op, T_r=float("inf"))),
+     "StateFeedback op must hold finite"),
+    (dataclasses.replace(_LQR, op=None), "StateFeedback op must hold finite"),
+    (_Tuned(_LQR.gain, _LQR.op), "got _Tuned"),
+    (lqr_future_controller(engine_test(1)), "got MultiFeedback")])
+def test_compiled_state_feedback_refuses_what_it_cannot_follow(ctrl, match):
+    with pytest.raises(ValueError, match=match) as err:
+        fastloop.integrate(engine_test(1), ctrl, t_end=100.0)
+    assert "\n" not in str(err.value)
+
+
 def test_simulate_compiled_refuses_what_it_does_not_integrate():
     prof = engine_test(1)
     with pytest.raises(ValueError, match="got delay_cells=4"):
         simulate(prof, method="compiled", delay_cells=4)
     with pytest.raises(ValueError, match="got thermal='five_node'"):
         simulate(prof, method="compiled", thermal="five_node")
-    with pytest.raises(ValueError, match="PID and POnly"):
+    with pytest.raises(ValueError, match="PID, POnly and StateFeedback"):
         fastloop.controller_vector("pid")
     with pytest.raises(ValueError, match="max_step applies to method='compiled' only"):
         simulate(prof, max_step=2.0)
