@@ -97,8 +97,9 @@ class Trajectory:
 def _sampled_flows(traj, y, w, v):
     """Heat flows and fan signals at many states ``y`` (states x samples) [W, V, rad/s].
 
-    The reduced two-node plant and a PID or P-only law take the samples as arrays (the
-    model's own functions, elementwise); any other model is evaluated sample by sample.
+    The reduced two-node plant and a PID, P-only or ``StateFeedback`` law take the samples as
+    arrays (the model's own functions, elementwise); any other model is evaluated sample by
+    sample.
     """
     plant, law, p = traj.plant, traj.law, traj.plant.params
     w = np.asarray(w, dtype=float)

@@ -40,6 +40,7 @@ from .controllers import PID, POnly, TABLE_A1_PID
 from .engine import ENGINE_SPEED_MIN, ENGINE_SPEED_MIN_RPM, coolant_flow, heat_input
 from .faults import Fault, FaultyPlant, with_breakpoint
 from .future import FuturePlant
+from .linearize import StateFeedback
 from .plant import Plant
 from .results import Piece, SimulationResult
 from .units import rad_s_to_rpm
@@ -418,11 +419,13 @@ class _ControlLaw:
 
     @property
     def outputs_at_once(self):
-        """Whether :meth:`outputs` applies (PID and P-only)."""
-        return not self.is_feedback
+        """Whether :meth:`outputs` applies (PID, P-only and ``StateFeedback``, whose laws
+        are elementwise on arrays; another feedback may not be)."""
+        return not self.is_feedback or type(self.c) is StateFeedback
 
     def outputs(self, y):
-        """Saturated outputs at many states ``y`` (states x samples), PID or P-only."""
+        """Saturated outputs at many states ``y`` (states x samples), PID, P-only or
+        ``StateFeedback``: each sample's ``output``, as arrays."""
         return np.clip(self.raw_output(y), self.c.u_min, self.c.u_max)
 
     def output(self, y, mode="active"):

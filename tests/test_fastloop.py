@@ -183,6 +183,20 @@ def test_state_feedback_output_is_the_adaptive_law_at_every_sample():
     law = [ctrl.saturate(ctrl.output(row[:2], engine_test(1).t_ref)) for row in y]
     np.testing.assert_array_equal(y[:, 9], law)
     assert (y[:, 9] == 0.0).any() and (y[:, 9] == 6.0).any()
+    # simulate's result takes the same law on all samples at once
+    run = simulate(engine_test(1), ctrl, method="compiled")
+    np.testing.assert_array_equal(run["V_f_V"], law)
+
+
+def test_a_state_feedback_result_is_built_on_arrays(monkeypatch):
+    # One call of the law for all samples: per sample, building the result of test 1 took
+    # 0.12 s, some forty times the compiled run itself.
+    calls = []
+    output = StateFeedback.output
+    monkeypatch.setattr(StateFeedback, "output",
+                        lambda self, y, t_ref: calls.append(np.shape(y)) or output(self, y, t_ref))
+    run = simulate(engine_test(1), lqr_controller(engine_test(1)), method="compiled")
+    assert len(calls) == 1 and calls[0][-1] == len(run.t)
 
 
 def test_metrics_of_a_mixed_batch_follow_each_compiled_run():
