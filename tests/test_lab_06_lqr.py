@@ -93,6 +93,16 @@ def test_test1_metrics_energy_is_the_trapezoid_of_the_fan_power(master):
     assert pid_e < 0.25 < e_mean
 
 
+def test_q6_passes_a_student_who_keeps_the_adaptive_solver(master, questions):
+    # The handout asks for method="compiled" (the master's reference); the default adaptive
+    # solver gives the same two numbers well inside q6's tolerance over the drawn q_e and r.
+    q6 = questions["q6"]
+    for q_e, r in ((1.0, 1.0), (0.5, 8.2), (5.0, 20.0)):
+        run = master["simulate"](master["TEST1"], master["lqr_feedback"](q_e, r), t_end=2545.0)
+        assert q6.compare.compare(master["test1_metrics"](q_e, r),
+                                  master["window_metrics"](run)).passed, (q_e, r)
+
+
 def test_energy_saved_is_the_difference_of_two_trapezoids(master):
     def stage_kj(run):
         m = run.window(2003.0, 2545.0)

@@ -8,6 +8,9 @@ numpy). q5-q8 use the master's solutions; ``tests/test_lab_06_lqr.py`` checks th
 independent computations (a secant of the tabulated fan map, an integrated closed-loop response,
 the Riccati cost). Temperatures in kelvin [K], speeds in rpm, voltages [V], power [W]. The
 written answer of Part F (q9) is marked by hand: its rubric is the master's marking guide.
+Part E's simulations, and so the references of q6 and q7, run on the compiled loop
+(``method="compiled"``, which takes ``StateFeedback``), compiled once per batch in the fork
+server (``warm``); Part F's future configuration stays on the adaptive path.
 """
 
 import control
@@ -85,6 +88,10 @@ LAB = Lab(
              "ecool.parameters", "ecool.controllers", "control", "scipy.optimize",
              "scipy.linalg", "matplotlib", "matplotlib.pyplot"],
     seed="lab06-riccati-prices-7c1e",
+    # one short run of the compiled loop: every controller kind (the PID here, the LQR's
+    # StateFeedback) is the same compiled function, whose machine code every sandbox inherits
+    warm="from ecool.profiles import engine_test\nfrom ecool.simulate import simulate\n"
+         "simulate(engine_test(1), t_end=60.0, method='compiled')",
     questions=[
         Question(
             "q1", function="hold_point", points=2, reference=ref_hold_point,
@@ -146,8 +153,9 @@ LAB = Lab(
             draw=Draw(1, q_e=(0.5, 5.0), r=(0.5, 20.0)),
             hint="design at test 1's light load (1935 rpm, 88 degC) with your hold_point and "
                  "lqr_gain, run simulate(TEST1, StateFeedback(tuple(k), OperatingPoint(omega_e, "
-                 "t_ref, T_r, V_f)), t_end=2545.0) and return your window_metrics of the run: mean |e| over "
-                 "Table 2.1's 2323 +/- 50 s and the fan's hydraulic energy over 2003-2545 s in kJ",
+                 "t_ref, T_r, V_f)), t_end=2545.0, method='compiled') and return your "
+                 "window_metrics of the run: mean |e| over Table 2.1's 2323 +/- 50 s and the "
+                 "fan's hydraulic energy over 2003-2545 s in kJ",
             stub="return np.array([mean |e| [K], fan energy [kJ]]) on test 1"),
         Question(
             "q7", function="ENERGY_SAVED_KJ", points=1, kind="variable", reference="master",
