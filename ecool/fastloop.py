@@ -641,7 +641,8 @@ def plant_states(plant, controller, profile, *, t_end=None, dt_out=1.0, load_tor
     ----------
     plant : Plant
         Must be the reduced, two-node plant without transport cells (thesis configuration).
-    controller : PID or POnly or StateFeedback
+    controller : PID or POnly
+        Or a ``StateFeedback``: any controller :func:`controller_vector` takes.
     profile : Profile
     t_end, dt_out, load_torque
         As for :func:`integrate`.

@@ -79,7 +79,8 @@ def simulate(profile, controller=TABLE_A1_PID, *, params=None, fidelity="reduced
     profile : Profile
         Engine speed and ram-air history with set point (``ecool.profiles``).
     controller : PID or POnly or StateFeedback
-        Default: the PID of Table A.1.
+        Default: the PID of Table A.1. ``method="compiled"`` takes a ``StateFeedback`` too,
+        at reduced fidelity (``ecool.fastloop``).
     params : PlantParameters, optional
     fidelity : {'reduced', 'full'}
     delay_cells : int
@@ -102,9 +103,8 @@ def simulate(profile, controller=TABLE_A1_PID, *, params=None, fidelity="reduced
         Absolute tolerance; default scaled per state (1e-6 K, 1e-9 A, 1e-12 m, 1 Pa, ...).
     method : {'LSODA', 'BDF', 'Radau', 'compiled'}
         ``"compiled"``: the fixed-step compiled loop of ``ecool.fastloop`` (reduced two-node
-        plant, PID, P-only or ``ecool.linearize.StateFeedback``), or with
-        ``fidelity="full"`` that of ``ecool.fastloop_full`` (two-node plant, PID or
-        P-only); ``rtol`` and ``atol`` do not apply, their errors
+        plant, PID or P-only), or with ``fidelity="full"`` that of ``ecool.fastloop_full``
+        (two-node plant, PID or P-only); ``rtol`` and ``atol`` do not apply, their errors
         against this adaptive path are in ``docs/validation.md``. Otherwise the ``solve_ivp`` method. The
         default LSODA (ODEPACK) switches between Adams and BDF as
         stiffness comes and goes (the full fidelity is stiff while the fan runs); ``"BDF"``
