@@ -40,6 +40,7 @@ from .controllers import PID, POnly, TABLE_A1_PID
 from .engine import ENGINE_SPEED_MIN, ENGINE_SPEED_MIN_RPM, coolant_flow, heat_input
 from .faults import Fault, FaultyPlant, with_breakpoint
 from .future import FuturePlant
+from .linearize import StateFeedback
 from .plant import Plant
 from .results import Piece, SimulationResult
 from .units import rad_s_to_rpm
@@ -78,7 +79,8 @@ def simulate(profile, controller=TABLE_A1_PID, *, params=None, fidelity="reduced
     profile : Profile
         Engine speed and ram-air history with set point (``ecool.profiles``).
     controller : PID or POnly or StateFeedback
-        Default: the PID of Table A.1.
+        Default: the PID of Table A.1. ``method="compiled"`` takes a ``StateFeedback`` too,
+        at reduced fidelity (``ecool.fastloop``).
     params : PlantParameters, optional
     fidelity : {'reduced', 'full'}
     delay_cells : int
@@ -423,11 +425,13 @@ class _ControlLaw:
 
     @property
     def outputs_at_once(self):
-        """Whether :meth:`outputs` applies (PID and P-only)."""
-        return not self.is_feedback
+        """Whether :meth:`outputs` applies (PID, P-only and ``StateFeedback``, whose laws
+        are elementwise on arrays; another feedback may not be)."""
+        return not self.is_feedback or type(self.c) is StateFeedback
 
     def outputs(self, y):
-        """Saturated outputs at many states ``y`` (states x samples), PID or P-only."""
+        """Saturated outputs at many states ``y`` (states x samples), PID, P-only or
+        ``StateFeedback``: each sample's ``output``, as arrays."""
         return np.clip(self.raw_output(y), self.c.u_min, self.c.u_max)
 
     def output(self, y, mode="active"):
