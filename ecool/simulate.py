@@ -103,10 +103,10 @@ def simulate(profile, controller=TABLE_A1_PID, *, params=None, fidelity="reduced
         Absolute tolerance; default scaled per state (1e-6 K, 1e-9 A, 1e-12 m, 1 Pa, ...).
     method : {'LSODA', 'BDF', 'Radau', 'compiled'}
         ``"compiled"``: the fixed-step compiled loop of ``ecool.fastloop`` (reduced two-node
-        plant, PID or P-only, healthy or with a plant fault), or with ``fidelity="full"``
-        that of ``ecool.fastloop_full`` (two-node plant, PID or P-only, no fault); ``rtol``
-        and ``atol`` do not apply, their errors against this adaptive path are in
-        ``docs/validation.md``. Otherwise the ``solve_ivp`` method. The
+        plant, PID, P-only or ``StateFeedback``, healthy or with a plant fault), or with
+        ``fidelity="full"`` that of ``ecool.fastloop_full`` (two-node plant, PID or P-only,
+        no fault); ``rtol`` and ``atol`` do not apply, their errors against this adaptive
+        path are in ``docs/validation.md``. Otherwise the ``solve_ivp`` method. The
         default LSODA (ODEPACK) switches between Adams and BDF as
         stiffness comes and goes (the full fidelity is stiff while the fan runs); ``"BDF"``
         and ``"Radau"`` use the plant's Jacobian sparsity. Measured on test 1 at rtol 1e-6:
