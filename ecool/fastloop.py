@@ -3,7 +3,9 @@
 The adaptive, event-exact path of :func:`ecool.simulate.simulate` is the reference. This
 module integrates the same equations for the reduced, two-node plant of the thesis
 configuration, for sweeps over thousands of controllers and for sliders that re-simulate at
-once; its step also takes the DAQ ticks of :class:`ecool.rig.TestCell` (``held_*`` below). State ``(T_e, T_r, T_w, T_p, E_in, E_out, E_hyd, I_e, e_filt)``, the layout of
+once; its step also takes the DAQ ticks of :class:`ecool.rig.TestCell` (``held_*`` below,
+with a variant for the plant's transport cells, ``held_cell_steps``). State
+``(T_e, T_r, T_w, T_p, E_in, E_out, E_hyd, I_e, e_filt)``, the layout of
 :class:`ecool.plant.Plant` followed by the PID's states:
 
 * engine, eq. (2.1): :math:`C_e \\dot T_e = Q_{in} - c_{pc} \\dot m_c \\phi (T_e - T_r)`;
@@ -64,7 +66,8 @@ except ImportError:          # the fallback: plain Python, identical arithmetic
     numba = None
 
 __all__ = ["COMPILED", "MAX_STEP", "STATE_NAMES", "OUTPUT_NAMES", "controller_vector",
-           "held_plant", "held_segments", "held_steps", "held_voltage", "integrate",
+           "held_cell_steps", "held_cells", "held_plant", "held_segments", "held_steps",
+           "held_voltage", "integrate",
            "plant_states", "run_metrics", "sample_times", "fan_tables", "set_threads", "threads"]
 
 COMPILED = numba is not None
@@ -151,18 +154,22 @@ def _output(y, c, k):
 
 
 @_jit(inline=True)
+def _opening(t_p, c):
+    """Thermostat opening [-], eq. (2.3) on the play output ``t_p``."""
+    if t_p <= c[6]:
+        return 0.0
+    if t_p >= c[7]:
+        return c[8]
+    return c[13] * (t_p - c[6])
+
+
+@_jit(inline=True)
 def _rhs(y, q_in, m_c, v, c, k, x0, dx, c_omega, c_power):
     """Closed-loop derivatives, eq. (2.1)-(2.3), A.1, the play, the PID (module docstring)."""
     t_e, t_r, t_w, t_p = y[0], y[1], y[2], y[3]
-    if t_p <= c[6]:                          # eq. (2.3) on the play output
-        phi = 0.0
-    elif t_p >= c[7]:
-        phi = c[8]
-    else:
-        phi = c[13] * (t_p - c[6])
     u, rate_i = _output(y, c, k)
     omega, power = _fan(u, x0, dx, c_omega, c_power)
-    g = c[2] * m_c * phi * (t_e - t_r)
+    g = c[2] * m_c * _opening(t_p, c) * (t_e - t_r)
     q_air = c[3] * (t_r - c[5]) * (c[4] * max(omega, 0.0) + v)
     gap = t_w - t_p
     h = c[10]
@@ -365,6 +372,75 @@ def _held_steps(y, t, n, h, seg, c, k, x0, dx, c_omega, c_power):
         t_i = t + i * h
         y = _rk4(y, _rhs_at(y, t_i, seg, c, k, x0, dx, c_omega, c_power), t_i, h, seg, c, k,
                  x0, dx, c_omega, c_power)
+    return y
+
+
+# The held step with transport cells (Plant(delay_cells=N)): the state is an array in the
+# plant's own layout (T_e, T_r, T_w, T_p, T_cell1..T_cellN, E_hyd), N varies per cell, so no
+# fixed tuple holds it. Cell tuple w: 0 1/(C_r - C_cells), 1 N/C_cells.
+
+@_jit()
+def _cell_rates(y, dy, q_in, m_c, v, volts, c, w, x0, dx, c_omega, c_power):
+    """Derivatives ``dy`` of the plant with transport cells at a held valve voltage (the
+    equations of ``Plant.derivatives``):
+
+    * engine, eq. (2.1): :math:`C_e \\dot T_e = Q_{in} - g (T_e - T_r)`,
+      :math:`g = c_{pc} \\dot m_c \\phi`;
+    * cell ``i`` of ``N`` upwind cells, each of :math:`C_{cells}/N` with
+      :math:`C_{cells} = \\rho_c V_{rad} c_{pc}` (model reference, Section 2.5's missing
+      delay): :math:`(C_{cells}/N) \\dot T_i = g (T_{i-1} - T_i)`, :math:`T_0 = T_e`;
+    * radiator, eq. (2.2) fed by the last cell, its capacity less the cells':
+      :math:`(C_r - C_{cells}) \\dot T_r = g (T_N - T_r) - Q_{air}`;
+    * thermostat (A.1, the play, eq. 2.3) and :math:`\\dot E_{hyd} = P_L Q_L` as ``_rhs``.
+    """
+    n = y.shape[0] - 5
+    t_e, t_r, t_w, t_p = y[0], y[1], y[2], y[3]
+    omega, power = _fan(volts, x0, dx, c_omega, c_power)
+    g = c[2] * m_c * _opening(t_p, c)
+    upstream = t_e
+    for i in range(4, 4 + n):
+        dy[i] = g * (upstream - y[i]) * w[1]
+        upstream = y[i]
+    q_air = c[3] * (t_r - c[5]) * (c[4] * max(omega, 0.0) + v)
+    gap = t_w - t_p
+    h = c[10]
+    dy[0] = (q_in - g * (t_e - t_r)) * c[0]                   # eq. (2.1)
+    dy[1] = (g * (upstream - t_r) - q_air) * w[0]             # eq. (2.2) after the cells
+    dy[2] = (t_e - t_w) * c[9]                                 # assumption A.1
+    dy[3] = (gap - h if gap > h else gap + h if gap < -h else 0.0) * c[11]   # play
+    dy[4 + n] = power                                          # E_hyd (2.19)
+
+
+@_jit()
+def _cell_stage(y, a, d, z):
+    """``z = y + a d`` on arrays (an RK4 stage's state)."""
+    for i in range(y.shape[0]):
+        z[i] = y[i] + a * d[i]
+
+
+@_jit()
+def _held_cell_steps(y, t, n, h, seg, volts, c, w, x0, dx, c_omega, c_power):
+    """``n`` RK4 steps of length ``h`` from ``t`` inside segment ``seg`` of the plant with
+    transport cells (``_cell_rates``), the voltage held; returns a new state array."""
+    y = y.copy()
+    k1, k2, k3, k4, z = (np.empty_like(y), np.empty_like(y), np.empty_like(y),
+                         np.empty_like(y), np.empty_like(y))
+    for step in range(n):
+        f0 = t + step * h - seg[0]
+        f1, f2 = f0 + 0.5 * h, f0 + h
+        _cell_rates(y, k1, seg[2] + seg[3] * f0, seg[4] + seg[5] * f0, seg[6] + seg[7] * f0,
+                    volts, c, w, x0, dx, c_omega, c_power)
+        _cell_stage(y, 0.5 * h, k1, z)
+        _cell_rates(z, k2, seg[2] + seg[3] * f1, seg[4] + seg[5] * f1, seg[6] + seg[7] * f1,
+                    volts, c, w, x0, dx, c_omega, c_power)
+        _cell_stage(y, 0.5 * h, k2, z)
+        _cell_rates(z, k3, seg[2] + seg[3] * f1, seg[4] + seg[5] * f1, seg[6] + seg[7] * f1,
+                    volts, c, w, x0, dx, c_omega, c_power)
+        _cell_stage(y, h, k3, z)
+        _cell_rates(z, k4, seg[2] + seg[3] * f2, seg[4] + seg[5] * f2, seg[6] + seg[7] * f2,
+                    volts, c, w, x0, dx, c_omega, c_power)
+        for i in range(y.shape[0]):
+            y[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
     return y
 
 
@@ -763,6 +839,64 @@ def held_steps(y, t, n, h, seg, plant, volts):
     """
     c, (x0, dx, c_omega, c_power) = plant
     return _held_steps(y, float(t), int(n), float(h), seg, c, volts, x0, dx, c_omega, c_power)
+
+
+def held_cells(params, delay_cells):
+    """The transport cells' tuple of the held step with cells (:func:`held_cell_steps`).
+
+    Parameters
+    ----------
+    params : PlantParameters
+    delay_cells : int
+        Number of cells ``N`` >= 1 (as ``Plant(delay_cells=N)``).
+
+    Returns
+    -------
+    tuple of float
+        ``(1 / (C_r - C_cells), N / C_cells)`` [1/(J/K)], ``C_cells = rho_c V_rad c_pc`` the
+        heat capacity of the coolant in the tubes, as ``Plant`` takes it out of ``C_r``.
+
+    Raises
+    ------
+    ValueError
+        If ``delay_cells`` is not an integer >= 1, or the cells hold ``C_r`` or more.
+    """
+    if isinstance(delay_cells, bool) or not isinstance(delay_cells, int) or delay_cells < 1:
+        raise ValueError(f"delay_cells must be an integer >= 1; got {delay_cells!r}")
+    c_cells = params.rho_c * params.V_rad * params.c_pc
+    if c_cells >= params.C_r:
+        raise ValueError(f"the coolant in V_rad ({c_cells:.0f} J/K) must hold less heat "
+                         f"capacity than C_r ({params.C_r!r} J/K)")
+    return 1.0 / (params.C_r - c_cells), delay_cells / c_cells
+
+
+def held_cell_steps(y, t, n, h, seg, plant, cells, volts):
+    """``n`` RK4 steps of the plant with transport cells inside one segment, the voltage held:
+    :func:`held_steps` for ``Plant(delay_cells=N)``.
+
+    Parameters
+    ----------
+    y : numpy.ndarray
+        The state in the layout of ``Plant(fidelity='reduced', delay_cells=N).names``:
+        ``T_e, T_r, T_w, T_p, T_cell1 .. T_cellN, E_hyd``. Not changed.
+    t, n, h, seg
+        Start [s], number of steps, step [s] and the row of :func:`held_segments` that
+        covers ``[t, t + n h]``, as for :func:`held_steps`.
+    plant : tuple
+        ``(c, tables)`` of :func:`held_plant` (healthy or with its plant fault).
+    cells : tuple of float
+        :func:`held_cells` of the plant's parameters and ``N``.
+    volts : float
+        Valve voltage [V].
+
+    Returns
+    -------
+    numpy.ndarray
+        The state at ``t + n h``, same layout.
+    """
+    c, (x0, dx, c_omega, c_power) = plant
+    return _held_cell_steps(np.ascontiguousarray(y, dtype=float), float(t), int(n), float(h),
+                            seg, float(volts), c, cells, x0, dx, c_omega, c_power)
 
 
 def set_threads(n):

@@ -183,15 +183,15 @@ class TestCell:
         the plant, a sensor fault the readings. Its onset must fall within the profile.
     method : {None, 'compiled', 'python'}
         How the plant is integrated: ``'compiled'`` through the RK4 step of
-        :mod:`ecool.fastloop` (numba; plain Python without it), which runs the plant without
-        transport cells, healthy or faulty; ``'python'`` through ``Plant.derivatives``, the
-        reference, which runs every plant; ``None`` (default) the compiled step where it runs,
-        else the reference. Both take the same steps: their readings agree to round-off.
+        :mod:`ecool.fastloop` (numba; plain Python without it), with or without transport
+        cells, healthy or faulty; ``'python'`` through ``Plant.derivatives``, the reference;
+        ``None`` (default) is ``'compiled'``. Both take the same steps: their readings agree
+        to round-off.
 
     Raises
     ------
     RigError
-        For a bad ``speedup``, ``seed`` or ``method``, or ``'compiled'`` with transport cells.
+        For a bad ``speedup``, ``seed`` or ``method``.
 
     Notes
     -----
@@ -225,9 +225,6 @@ class TestCell:
             raise RigError(f"seed must be a whole number >= 0; got {seed!r}")
         if method not in _METHODS:
             raise RigError(f"method must be None, 'compiled' or 'python'; got {method!r}")
-        if method == "compiled" and delay_cells:
-            raise RigError("method='compiled' runs the plant without transport cells; "
-                           f"got delay_cells={delay_cells!r} (use method=None or 'python')")
         self.profile = profile if profile is not None else engine_test(1)
         self.chain = chain if chain is not None else MeasurementChain()
         self.speedup = speedup
@@ -257,7 +254,7 @@ class TestCell:
             set() if self._onset is None else {self._onset}))
         self.time = float(self.profile.t[0])
         self._v_f = 0.0
-        self._kernel = None if method == "python" or delay_cells else self._build_kernel()
+        self._kernel = None if method == "python" else self._build_kernel()
         self._volts = fastloop.held_voltage(0.0)
         self._line_table = (None, None)      # (voltage, P_A and P_B there): one entry
         self._scan = 0
@@ -420,14 +417,17 @@ class TestCell:
 
     def _build_kernel(self):
         """The compiled step's segment rows and plant tuples: healthy, and faulty after a
-        plant fault's onset (``ecool.fastloop.held_plant``)."""
+        plant fault's onset (``ecool.fastloop.held_plant``); with transport cells, their
+        tuple (``ecool.fastloop.held_cells``), else None."""
         p, t_ref, fault = self.plant.params, self.profile.t_ref, self.fault
         faulty = None
         if self._onset is not None:
             stuck = fault.opening if fault.kind == "thermostat_stuck" else None
             faulty = fastloop.held_plant(p, t_ref, stuck_opening=stuck,
                                          fan_stopped=fault.kind == "fan_stopped")
+        n_cells = self.plant.delay_cells
         return (fastloop.held_segments(self.profile, p), fastloop.held_plant(p, t_ref), faulty,
+                fastloop.held_cells(p, n_cells) if n_cells else None,
                 self.plant.index["E_hyd"], self.plant.index.get("t_clock"))
 
     def _inputs(self, t, piece=None):
@@ -491,13 +491,18 @@ class TestCell:
                 k4 = self._rate(plant, pieces[k], t + h, y + h * k3)
                 y = y + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
             return y
-        rows, healthy, broken, e_hyd, clock = self._kernel
-        state = fastloop.held_steps((y[0], y[1], y[2], y[3], 0.0, 0.0, y[e_hyd], 0.0, 0.0),
-                                    start, n, h, rows[k], broken if faulty else healthy,
-                                    self._volts)
-        y = y.copy()
-        y[:4] = state[:4]
-        y[e_hyd] = state[6]
+        rows, healthy, broken, cells, e_hyd, clock = self._kernel
+        plant = broken if faulty else healthy
+        if cells is None:
+            state = fastloop.held_steps((y[0], y[1], y[2], y[3], 0.0, 0.0, y[e_hyd], 0.0, 0.0),
+                                        start, n, h, rows[k], plant, self._volts)
+            y = y.copy()
+            y[:4] = state[:4]
+            y[e_hyd] = state[6]
+        else:        # the cell kernel steps the plant's own layout, up to E_hyd
+            y = np.concatenate((fastloop.held_cell_steps(y[:e_hyd + 1], start, n, h, rows[k],
+                                                         plant, cells, self._v_f),
+                                y[e_hyd + 1:]))
         if clock is not None:
             y[clock] = end
         return y

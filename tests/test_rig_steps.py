@@ -10,6 +10,7 @@ documents.
 
 import dataclasses
 import math
+import time
 
 import numpy as np
 import pytest
@@ -42,12 +43,18 @@ def open_loop(cell, volts, t_end, step=1.0):
     return np.array(truth)
 
 
-@pytest.mark.parametrize("fault", FAULTS, ids=lambda f: f.kind if f else "healthy")
-def test_compiled_step_reads_what_the_reference_path_reads(fault):
-    cells = {m: TestCell(OFF_GRID, seed=4, fault=fault, method=m) for m in ("compiled", "python")}
+def run_both(**options):
+    """A compiled and a reference cell with ``options``, after the PID ran on them to 480 s."""
+    cells = {m: TestCell(OFF_GRID, method=m, **options) for m in ("compiled", "python")}
     for cell in cells.values():
         log = closed_loop(cell, TABLE_A1_PID, t_end=480.0)
         assert np.max(log["phi"]) > 0 and np.max(log["V_f_V"]) > 1.0   # valve and fan moved
+    return cells
+
+
+def assert_same_readings(cells):
+    """The compiled cell's historian against the reference's: the same rows and dropouts, the
+    values to round-off, and the truth to round-off."""
     compiled, python = (cells[m].history for m in ("compiled", "python"))
     assert [row[:3] for row in compiled] == [row[:3] for row in python]
     a, b = (np.array([row[3] for row in h]) for h in (compiled, python))
@@ -58,6 +65,29 @@ def test_compiled_step_reads_what_the_reference_path_reads(fault):
     for name in ("T_e", "T_r", "phi"):
         assert cells["compiled"].truth()[name] == pytest.approx(
             cells["python"].truth()[name], rel=1e-12, abs=1e-12)
+
+
+@pytest.mark.parametrize("fault", FAULTS, ids=lambda f: f.kind if f else "healthy")
+def test_compiled_step_reads_what_the_reference_path_reads(fault):
+    assert_same_readings(run_both(seed=4, fault=fault))
+
+
+@pytest.mark.parametrize("n_cells, seed, chain, fault", [
+    (1, 3, None, None), (5, 5, IDEAL, None), (20, 7, None, None), (20, 11, IDEAL, None),
+    (5, 6, None, FAULTS[1]), (20, 8, IDEAL, FAULTS[2]), (1, 9, None, FAULTS[3])],
+    ids=["1-chain", "5-ideal", "20-chain", "20-ideal", "5-stuck-open", "20-fan-stopped",
+         "1-stuck-shut"])
+def test_compiled_step_with_transport_cells_reads_what_the_reference_path_reads(
+        n_cells, seed, chain, fault):
+    # the reference is Plant.derivatives' upwind cells; a compiled cell with transport cells
+    # was refused before the compiled step had them
+    cells = run_both(seed=seed, chain=chain, fault=fault, delay_cells=n_cells)
+    assert_same_readings(cells)
+    # no channel reads the cells or E_hyd: the whole state, to the same round-off (the cells
+    # and T_r near 370 K, E_hyd some 1e5 J)
+    a, b = (cells[m]._y for m in ("compiled", "python"))
+    assert len(a) == len(b) == 5 + n_cells + (fault is not None)
+    np.testing.assert_allclose(a, b, rtol=1e-11, atol=0.0)
 
 
 @pytest.mark.parametrize("onset", [200.0, 200.1])
@@ -82,14 +112,19 @@ def test_an_engine_step_inside_a_tick_is_a_step_boundary():
     assert np.max(error[331:346]) < error[330] + 1e-6
 
 
-def test_method_is_checked_and_transport_cells_take_the_reference_path():
+def test_method_is_checked_and_transport_cells_take_the_compiled_step_by_default():
     with pytest.raises(RigError, match="method must be None, 'compiled' or 'python'"):
         TestCell(method="fast")
-    with pytest.raises(RigError, match="runs the plant without transport cells"):
-        TestCell(delay_cells=4, method="compiled")
-    auto, python = (TestCell(seed=2, delay_cells=4, method=m) for m in (None, "python"))
-    assert open_loop(auto, 5.0, 60.0).tolist() == open_loop(python, 5.0, 60.0).tolist()
-    assert auto.history == python.history
+    runs = {}
+    for method in (None, "compiled", "python"):
+        cell = TestCell(seed=2, delay_cells=20, method=method)
+        started = time.process_time()
+        truth = open_loop(cell, 5.0, 120.0)
+        runs[method] = (truth.tolist(), cell.history, time.process_time() - started)
+    assert runs[None][:2] == runs["compiled"][:2]           # the default is the compiled step
+    # ... which is the fast one: measured about 100 times faster than the reference (the
+    # compile is paid above, in the run with method=None)
+    assert runs["compiled"][2] < runs["python"][2] / 5
 
 
 def test_readings_draw_the_generator_in_the_documented_order():
