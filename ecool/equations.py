@@ -73,6 +73,9 @@ CITING_ONLY = {
     "ecool.fastloop._rhs": "compiled (numba) closed-loop derivative; eq. (2.3) is one term inside "
                            "dT_e/dt of the whole state vector. Compiled code cannot carry a "
                            "tripwire: named as a limit in the instructor guide",
+    "ecool.fastloop._cell_rates": "compiled (numba) derivative of the test cell's plant with "
+                                  "transport cells, eq. (2.3) one term inside; compiled code "
+                                  "cannot carry a tripwire (as fastloop._rhs)",
     "ecool.fastloop_full._drive_rhs": "compiled (numba) drive derivative of the full-fidelity "
                                       "loop, eq. (2.14) one row of the drive's state vector; "
                                       "compiled code cannot carry a tripwire (as fastloop._rhs)",

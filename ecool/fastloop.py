@@ -154,22 +154,18 @@ def _output(y, c, k):
 
 
 @_jit(inline=True)
-def _opening(t_p, c):
-    """Thermostat opening [-], eq. (2.3) on the play output ``t_p``."""
-    if t_p <= c[6]:
-        return 0.0
-    if t_p >= c[7]:
-        return c[8]
-    return c[13] * (t_p - c[6])
-
-
-@_jit(inline=True)
 def _rhs(y, q_in, m_c, v, c, k, x0, dx, c_omega, c_power):
     """Closed-loop derivatives, eq. (2.1)-(2.3), A.1, the play, the PID (module docstring)."""
     t_e, t_r, t_w, t_p = y[0], y[1], y[2], y[3]
+    if t_p <= c[6]:                          # eq. (2.3) on the play output
+        phi = 0.0
+    elif t_p >= c[7]:
+        phi = c[8]
+    else:
+        phi = c[13] * (t_p - c[6])
     u, rate_i = _output(y, c, k)
     omega, power = _fan(u, x0, dx, c_omega, c_power)
-    g = c[2] * m_c * _opening(t_p, c) * (t_e - t_r)
+    g = c[2] * m_c * phi * (t_e - t_r)
     q_air = c[3] * (t_r - c[5]) * (c[4] * max(omega, 0.0) + v)
     gap = t_w - t_p
     h = c[10]
@@ -396,7 +392,9 @@ def _cell_rates(y, dy, q_in, m_c, v, volts, c, w, x0, dx, c_omega, c_power):
     n = y.shape[0] - 5
     t_e, t_r, t_w, t_p = y[0], y[1], y[2], y[3]
     omega, power = _fan(volts, x0, dx, c_omega, c_power)
-    g = c[2] * m_c * _opening(t_p, c)
+    # eq. (2.3) as a clamp of the band's line to [0, psi]; a stuck valve's band at -inf
+    # (held_plant) makes the line +inf, so phi is the stuck opening
+    g = c[2] * m_c * min(max(c[13] * (t_p - c[6]), 0.0), c[8])
     upstream = t_e
     for i in range(4, 4 + n):
         dy[i] = g * (upstream - y[i]) * w[1]
