@@ -387,6 +387,7 @@ def bench_lab(lab, copies, jobs, tiers, work, otter_copies):
     # graded, loads; both sides are timed warm
     warm_up, _ = plain_execution(notebook)
     wall, cpu = plain_execution(notebook)
+    print(f"{lab.name}: plain execution {wall:.1f} s (warm-up {warm_up:.1f} s)", file=sys.stderr, flush=True)
     row = {"lab": lab.name, "copies": copies, "jobs": jobs, "plain_nbclient_s": round(wall, 3),
            "plain_nbclient_cpu_s": round(cpu, 3), "warm_up_wall_s": round(warm_up, 3)}
     subs = work / lab.name
@@ -404,6 +405,8 @@ def bench_lab(lab, copies, jobs, tiers, work, otter_copies):
                  per_submission_cpu_s=round((t["cpu_s"] - fixed_cpu) / copies, 3),
                  target_met=t["wall_s"] <= TARGET_RATIO * wall)
         row[tier] = t
+        print(f"{lab.name}: {copies} copies, tier {tier}: {t['wall_s']:.1f} s, "
+              f"{t['ratio_to_plain']}x the plain execution", file=sys.stderr, flush=True)
     if otter_copies:
         try:
             row["otter"] = bench_otter_lab(lab, notebook, work, otter_copies)
