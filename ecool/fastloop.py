@@ -69,10 +69,11 @@ from scipy.interpolate import PchipInterpolator
 
 from .controllers import PID, POnly
 from .engine import coolant_flow, heat_input
-from .faults import with_breakpoint
+from .faults import FaultyPlant, with_breakpoint
 from .hydraulics import steady_drive_map
 from .linearize import StateFeedback
 from .parameters import PlantParameters
+from .plant import Plant
 
 try:
     import numba
@@ -777,9 +778,6 @@ def plant_states(plant, controller, profile, *, t_end=None, dt_out=1.0, load_tor
     ValueError
         For any other plant, or a state of the layout this loop does not integrate.
     """
-    from .faults import FaultyPlant
-    from .plant import Plant
-
     options = {"fidelity": "reduced", "thermal": "two_node", "delay_cells": 0}
     for name, wanted in options.items():
         if getattr(plant, name) != wanted:
@@ -935,33 +933,30 @@ def held_steps(y, t, n, h, seg, plant, volts):
     return _held_steps(y, float(t), int(n), float(h), seg, c, volts, x0, dx, c_omega, c_power)
 
 
-def held_cells(params, delay_cells):
+def held_cells(plant):
     """The transport cells' tuple of the held step with cells (:func:`held_cell_steps`).
 
     Parameters
     ----------
-    params : PlantParameters
-    delay_cells : int
-        Number of cells ``N`` >= 1 (as ``Plant(delay_cells=N)``).
+    plant : Plant
+        A plant with transport cells (``Plant(delay_cells=N)``, ``N >= 1``), healthy or faulty.
 
     Returns
     -------
     tuple of float
-        ``(1 / (C_r - C_cells), N / C_cells)`` [1/(J/K)], ``C_cells = rho_c V_rad c_pc`` the
-        heat capacity of the coolant in the tubes, as ``Plant`` takes it out of ``C_r``.
+        ``(1 / (C_r - C_cells), N / C_cells)`` [1/(J/K)]: the reciprocals of the radiator's
+        and of one cell's heat capacity as ``Plant.capacities`` gives them (``C_cells`` the
+        coolant in the tubes, taken out of ``C_r``).
 
     Raises
     ------
     ValueError
-        If ``delay_cells`` is not an integer >= 1, or the cells hold ``C_r`` or more.
+        For a plant without transport cells.
     """
-    if isinstance(delay_cells, bool) or not isinstance(delay_cells, int) or delay_cells < 1:
-        raise ValueError(f"delay_cells must be an integer >= 1; got {delay_cells!r}")
-    c_cells = params.rho_c * params.V_rad * params.c_pc
-    if c_cells >= params.C_r:
-        raise ValueError(f"the coolant in V_rad ({c_cells:.0f} J/K) must hold less heat "
-                         f"capacity than C_r ({params.C_r!r} J/K)")
-    return 1.0 / (params.C_r - c_cells), delay_cells / c_cells
+    if not plant.delay_cells:
+        raise ValueError("held_cells needs a plant with transport cells; got delay_cells=0")
+    caps = plant.capacities()
+    return 1.0 / caps["T_r"], 1.0 / caps["T_cell1"]
 
 
 def held_cell_steps(y, t, n, h, seg, plant, cells, volts):
@@ -979,7 +974,7 @@ def held_cell_steps(y, t, n, h, seg, plant, cells, volts):
     plant : tuple
         ``(c, tables)`` of :func:`held_plant` (healthy or with its plant fault).
     cells : tuple of float
-        :func:`held_cells` of the plant's parameters and ``N``.
+        :func:`held_cells` of the plant.
     volts : float
         Valve voltage [V].
 

@@ -425,9 +425,8 @@ class TestCell:
             stuck = fault.opening if fault.kind == "thermostat_stuck" else None
             faulty = fastloop.held_plant(p, t_ref, stuck_opening=stuck,
                                          fan_stopped=fault.kind == "fan_stopped")
-        n_cells = self.plant.delay_cells
         return (fastloop.held_segments(self.profile, p), fastloop.held_plant(p, t_ref), faulty,
-                fastloop.held_cells(p, n_cells) if n_cells else None,
+                fastloop.held_cells(self.plant) if self.plant.delay_cells else None,
                 self.plant.index["E_hyd"], self.plant.index.get("t_clock"))
 
     def _inputs(self, t, piece=None):

@@ -142,3 +142,10 @@ def test_readings_draw_the_generator_in_the_documented_order():
         assert [math.isinf(fan), math.isinf(engine)] == lost
         assert (p_s, p_t) == (p.P_s + noise[2], p.P_t + noise[3])
     assert len(rows) == 41
+
+
+def test_the_cell_step_refuses_a_plant_without_transport_cells():
+    from ecool import fastloop
+    from ecool.plant import Plant
+    with pytest.raises(ValueError, match="held_cells needs a plant with transport cells"):
+        fastloop.held_cells(Plant())
