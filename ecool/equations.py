@@ -76,6 +76,9 @@ CITING_ONLY = {
     "ecool.fastloop._cell_rates": "compiled (numba) derivative of the test cell's plant with "
                                   "transport cells, eq. (2.3) one term inside; compiled code "
                                   "cannot carry a tripwire (as fastloop._rhs)",
+    "ecool.rigloop.run": "compiled (numba) DAQ ticks of the test cell; eq. (2.3) gives the "
+                         "opening the inlet probe and the flow meter see; compiled code "
+                         "cannot carry a tripwire (as fastloop._rhs)",
     "ecool.fastloop_full._drive_rhs": "compiled (numba) drive derivative of the full-fidelity "
                                       "loop, eq. (2.14) one row of the drive's state vector; "
                                       "compiled code cannot carry a tripwire (as fastloop._rhs)",

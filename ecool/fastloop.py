@@ -3,8 +3,9 @@
 The adaptive, event-exact path of :func:`ecool.simulate.simulate` is the reference. This
 module integrates the same equations for the reduced, two-node plant of the thesis
 configuration, for sweeps over thousands of controllers and for sliders that re-simulate at
-once; its step also takes the DAQ ticks of :class:`ecool.rig.TestCell` (``held_*`` below,
-with a variant for the plant's transport cells, ``held_cell_steps``). State
+once; its step also takes the DAQ ticks of :class:`ecool.rig.TestCell` (``_held_steps``,
+with a variant for the plant's transport cells, ``_held_cell_steps``, which
+:mod:`ecool.rigloop` runs with the ``held_*`` tuples below). State
 ``(T_e, T_r, T_w, T_p, E_in, E_out, E_hyd, I_e, e_filt)``, the layout of
 :class:`ecool.plant.Plant` followed by the PID's states:
 
@@ -81,8 +82,7 @@ except ImportError:          # the fallback: plain Python, identical arithmetic
     numba = None
 
 __all__ = ["COMPILED", "MAX_STEP", "STATE_NAMES", "OUTPUT_NAMES", "controller_vector",
-           "held_cell_steps", "held_cells", "held_plant", "held_segments", "held_steps",
-           "held_voltage", "integrate",
+           "held_cells", "held_plant", "held_segments", "held_voltage", "integrate",
            "plant_states", "run_metrics", "sample_times", "fan_tables", "set_threads", "threads"]
 
 COMPILED = numba is not None
@@ -840,6 +840,7 @@ _STOPPED_FAN = np.zeros((1, 4))
 _STOPPED_FAN.setflags(write=False)     # read-only like fan_tables': one compiled signature
 
 
+@_jit(inline=True)
 def held_voltage(volts):
     """The kernel's controller tuple for a valve voltage held by the D/A: the P-only law with
     zero gain and bias ``volts``, without output limits (the caller clips its writes).
@@ -904,37 +905,8 @@ def held_segments(profile, params):
     return [tuple(float(x) for x in row) for row in _segments(profile, math.inf, params, 0.0)]
 
 
-def held_steps(y, t, n, h, seg, plant, volts):
-    """``n`` RK4 steps of length ``h`` from ``t`` inside one segment, the voltage held.
-
-    Parameters
-    ----------
-    y : tuple of float
-        The kernel's 9-state tuple (``STATE_NAMES``).
-    t : float
-        Start [s].
-    n : int
-        Number of steps.
-    h : float
-        Step [s].
-    seg : tuple of float
-        A row of :func:`held_segments` that covers ``[t, t + n h]``.
-    plant : tuple
-        ``(c, tables)`` of :func:`held_plant`.
-    volts : tuple of float
-        :func:`held_voltage` of the valve voltage.
-
-    Returns
-    -------
-    tuple of float
-        The state at ``t + n h``.
-    """
-    c, (x0, dx, c_omega, c_power) = plant
-    return _held_steps(y, float(t), int(n), float(h), seg, c, volts, x0, dx, c_omega, c_power)
-
-
 def held_cells(plant):
-    """The transport cells' tuple of the held step with cells (:func:`held_cell_steps`).
+    """The transport cells' tuple of the held step with cells (``_held_cell_steps``).
 
     Parameters
     ----------
@@ -957,35 +929,6 @@ def held_cells(plant):
         raise ValueError("held_cells needs a plant with transport cells; got delay_cells=0")
     caps = plant.capacities()
     return 1.0 / caps["T_r"], 1.0 / caps["T_cell1"]
-
-
-def held_cell_steps(y, t, n, h, seg, plant, cells, volts):
-    """``n`` RK4 steps of the plant with transport cells inside one segment, the voltage held:
-    :func:`held_steps` for ``Plant(delay_cells=N)``.
-
-    Parameters
-    ----------
-    y : numpy.ndarray
-        The state in the layout of ``Plant(fidelity='reduced', delay_cells=N).names``:
-        ``T_e, T_r, T_w, T_p, T_cell1 .. T_cellN, E_hyd``. Not changed.
-    t, n, h, seg
-        Start [s], number of steps, step [s] and the row of :func:`held_segments` that
-        covers ``[t, t + n h]``, as for :func:`held_steps`.
-    plant : tuple
-        ``(c, tables)`` of :func:`held_plant` (healthy or with its plant fault).
-    cells : tuple of float
-        :func:`held_cells` of the plant.
-    volts : float
-        Valve voltage [V].
-
-    Returns
-    -------
-    numpy.ndarray
-        The state at ``t + n h``, same layout.
-    """
-    c, (x0, dx, c_omega, c_power) = plant
-    return _held_cell_steps(np.ascontiguousarray(y, dtype=float), float(t), int(n), float(h),
-                            seg, float(volts), c, cells, x0, dx, c_omega, c_power)
 
 
 def set_threads(n):

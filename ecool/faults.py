@@ -333,7 +333,7 @@ class SensorFaults:
         self.fault = fault if fault is not None and fault.kind in SENSOR_KINDS else None
         self._rng = np.random.default_rng([int(seed), 8])
         self.span_top = float(span_top)
-        self._frozen = None
+        self.frozen = math.nan       # the stuck T_e reading [K] once it froze
 
     def _hits(self, channel, t):
         f = self.fault
@@ -353,9 +353,9 @@ class SensorFaults:
             return value
         if self.fault.kind == "sensor_dropout":
             return self.span_top
-        if self._frozen is None:
-            self._frozen = value
-        return self._frozen
+        if math.isnan(self.frozen):
+            self.frozen = value
+        return self.frozen
 
     def speed(self, value, t):
         """The fan-speed sample [rpm] at lab time ``t``.
@@ -370,6 +370,21 @@ class SensorFaults:
         if self._hits("fan_rpm", t) and self._rng.random() < self.fault.rate:
             return math.inf
         return value
+
+    def speed_draws(self, times):
+        """The draws :meth:`speed` makes at fan-speed samples at ``times``, drawn at once
+        (``nan`` where it makes none): a sample is lost where its draw is below the rate.
+
+        Parameters
+        ----------
+        times : numpy.ndarray
+            Lab times of the samples [s], in order.
+        """
+        draws = np.full(len(times), math.nan)
+        if self.fault is not None and self.fault.channel == "fan_rpm":
+            hit = times >= self.fault.onset
+            draws[hit] = self._rng.random(int(np.count_nonzero(hit)))
+        return draws
 
 
 def with_breakpoint(profile, t):

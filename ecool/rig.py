@@ -28,7 +28,7 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
-from . import fastloop
+from . import fastloop, rigloop
 from .controllers import PID
 from .csvfile import write_csv
 from .engine import coolant_flow, heat_input
@@ -182,11 +182,12 @@ class TestCell:
         A failure from its onset on (``ecool.faults``): a thermostat or fan fault changes
         the plant, a sensor fault the readings. Its onset must fall within the profile.
     method : {None, 'compiled', 'python'}
-        How the plant is integrated: ``'compiled'`` through the RK4 step of
-        :mod:`ecool.fastloop` (numba; plain Python without it), with or without transport
-        cells, healthy or faulty; ``'python'`` through ``Plant.derivatives``, the reference;
-        ``None`` (default) is ``'compiled'``. Both take the same steps: their readings agree
-        to round-off.
+        How the cell runs: ``'compiled'`` runs each advance's DAQ ticks, and
+        :func:`closed_loop`'s controller, in one call of :mod:`ecool.rigloop` (numba; plain
+        Python without it) over the RK4 step of :mod:`ecool.fastloop`, with or without
+        transport cells, healthy or faulty; ``'python'`` runs every tick in Python over
+        ``Plant.derivatives``, the reference; ``None`` (default) is ``'compiled'``. Both take
+        the same steps and the same random numbers: their readings agree to round-off.
 
     Raises
     ------
@@ -255,11 +256,14 @@ class TestCell:
         self.time = float(self.profile.t[0])
         self._v_f = 0.0
         self._kernel = None if method == "python" else self._build_kernel()
-        self._volts = fastloop.held_voltage(0.0)
         self._line_table = (None, None)      # (voltage, P_A and P_B there): one entry
         self._scan = 0
         self._lagged = {name: p.T_inf for name in MUX_INPUTS}
-        self._held = {name: self._convert(p.T_inf) for name in MUX_INPUTS}
+        # eight conversions of the ambient before the first tick: the first tick overwrites
+        # them, but their draws are part of every seed's stream
+        self._held = {name: self._convert(p.T_inf, z) for name, z in zip(
+            MUX_INPUTS, self._rng.standard_normal(len(MUX_INPUTS)) if self.chain.noise_K
+            else np.zeros(len(MUX_INPUTS)))}
         self._speeds = {name: 0.0 for name in _SPEEDS}
         self._pressure_noise = dict.fromkeys(_PRESSURES, 0.0)
         self._sampled_volts = 0.0
@@ -290,12 +294,15 @@ class TestCell:
             raise RigError(f"dt must be a finite time >= 0 s; got {dt!r}")
         if self._wall0 is None:    # the lab clock starts with the first advance
             self._wall0 = (_time.monotonic(), self.time)
-        t_stop = self.time + float(dt)
-        while self.time + 1e-9 < t_stop:
-            step = min(self._tick, t_stop - self.time)
-            self._integrate(step)
-            if step >= self._tick - 1e-9:
-                self._sample()
+        if self._kernel is not None:
+            self._run_compiled(float(dt))
+        else:
+            t_stop = self.time + float(dt)
+            while self.time + 1e-9 < t_stop:
+                step = min(self._tick, t_stop - self.time)
+                self._integrate(step)
+                if step >= self._tick - 1e-9:
+                    self._sample()
         self._wait()
 
     def clock(self, t_end, step=1.0):
@@ -307,10 +314,7 @@ class TestCell:
         >>> [round(t) for t in cell.clock(3.0)]
         [0, 1, 2, 3]
         """
-        if not (isinstance(step, (int, float)) and math.isfinite(step) and step > 0):
-            raise RigError(f"step must be a finite time > 0 s; got {step!r}")
-        if not (isinstance(t_end, (int, float)) and math.isfinite(t_end)):
-            raise RigError(f"t_end must be a finite time [s]; got {t_end!r}")
+        _check_clock(t_end, step)
         yield self.time
         while self.time + step <= t_end + 1e-9:
             self.advance(step)
@@ -339,7 +343,6 @@ class TestCell:
         v_max = self.plant.params.V_max
         self._v_f = float(_quantise(min(max(float(volts), 0.0), v_max), -10.0, 10.0,
                                     self.chain.dac_bits))
-        self._volts = fastloop.held_voltage(self._v_f)
         self._record("V_f", self._v_f, "write")
 
     # --- sensors ------------------------------------------------------------------------
@@ -416,18 +419,90 @@ class TestCell:
         return 1.0 / (3.0 * fastest)
 
     def _build_kernel(self):
-        """The compiled step's segment rows and plant tuples: healthy, and faulty after a
-        plant fault's onset (``ecool.fastloop.held_plant``); with transport cells, their
-        tuple (``ecool.fastloop.held_cells``), else None."""
+        """What :func:`ecool.rigloop.run` takes of the plant: segment rows, their starts and
+        the times no step straddles; the plant tuples of ``ecool.fastloop.held_plant``,
+        healthy and faulty after a plant fault's onset (``inf`` without); with transport
+        cells their tuple (``ecool.fastloop.held_cells``); the state's layout."""
         p, t_ref, fault = self.plant.params, self.profile.t_ref, self.fault
-        faulty = None
+        healthy = faulty = fastloop.held_plant(p, t_ref)
         if self._onset is not None:
             stuck = fault.opening if fault.kind == "thermostat_stuck" else None
             faulty = fastloop.held_plant(p, t_ref, stuck_opening=stuck,
                                          fan_stopped=fault.kind == "fan_stopped")
-        return (fastloop.held_segments(self.profile, p), fastloop.held_plant(p, t_ref), faulty,
-                fastloop.held_cells(self.plant) if self.plant.delay_cells else None,
-                self.plant.index["E_hyd"], self.plant.index.get("t_clock"))
+        cells = fastloop.held_cells(self.plant) if self.plant.delay_cells else (0.0, 0.0)
+        layout = (self._h, self.plant.index["E_hyd"], self.plant.index.get("t_clock", -1),
+                  self.plant.delay_cells)
+        return (np.array(fastloop.held_segments(self.profile, p)),
+                np.array(self._pieces[0], dtype=float), np.array(self._breaks, dtype=float),
+                math.inf if self._onset is None else float(self._onset), healthy, faulty,
+                cells, layout)
+
+    def _chain_tuple(self):
+        """The chain as :mod:`ecool.rigloop` takes it (its module notes)."""
+        c, f = self.chain, self._sensor_faults.fault
+        miss = f.rate if f is not None and f.channel == "fan_rpm" else 0.0
+        return (float(c.noise_K), float(c.span_K[0]), float(c.span_K[1]), float(c.adc_bits),
+                1.0 if c.mux_slot_s else 0.0, float(c.lag_s), float(c.dropout_rate),
+                float(self.plant.params.T_inf), float(miss))
+
+    def _run_compiled(self, dt, t_end=math.nan, control=None):
+        """Advance by ``dt`` (or as ``clock(t_end, dt)`` with ``control``, a controller tuple
+        of :func:`ecool.rigloop.run`) in one kernel call; returns the controller's rows."""
+        steps, full, first = rigloop.schedule(self.time, dt, self._tick, t_end)
+        ticks = int(full.sum())
+        z_temp, u_drop, z_press = self._draw(ticks, 1 if self.chain.mux_slot_s else
+                                             len(MUX_INPUTS))
+        times = np.add.accumulate(np.r_[self.time, steps])[1:][full == 1]
+        u_miss = self._sensor_faults.speed_draws(times)
+        mem = np.array([self._lagged[n] for n in MUX_INPUTS] + [self._held[n] for n in MUX_INPUTS]
+                       + [self._scan, self._speeds["fan_rpm"], math.nan, 0.0, 0.0,
+                          self._sensor_faults.frozen, self._v_f, 0.0, math.nan,
+                          self.plant.valve_opening(self._y)])
+        y = np.array(self._y, dtype=float)
+        control = (0.0,) * 17 if control is None else control
+        out = np.empty((len(first) if control[0] else 0, 10))
+        self.time = rigloop.run(y, mem, self.time, steps, full, first, *self._kernel,
+                                self._chain_tuple(), z_temp.ravel(), u_drop, u_miss, control, out)
+        self._y = y
+        self._lagged = dict(zip(MUX_INPUTS, mem[:8].tolist()))
+        self._held = dict(zip(MUX_INPUTS, mem[8:16].tolist()))
+        self._scan = int(mem[16])
+        self._sensor_faults.frozen = float(mem[21])
+        self._v_f = float(mem[22])
+        if ticks:        # what only the last tick sets, from its draws
+            t_last, phi, self._sampled_volts = mem[18:21].tolist()
+            w, _ = self._inputs(t_last)
+            lost = u_drop[-1, 1] < self.chain.dropout_rate
+            self._speeds = {"fan_rpm": float(mem[17]),
+                            "engine_rpm": math.inf if lost else rad_s_to_rpm(w)}
+            self._pressure_noise = dict(zip(_PRESSURES, (self.chain.pressure_noise_Pa
+                                                         * z_press[-1]).tolist()))
+            self._m_rad = coolant_flow(w, self.plant.params) * phi
+        return out
+
+    def _draw(self, ticks, conversions):
+        """The generator's numbers for ``ticks`` DAQ ticks, in the documented order per tick:
+        a standard normal per conversion (probe noise), two uniforms (fan, engine dropouts),
+        four standard normals (pressure noise), each only where the chain has it.
+
+        Returns
+        -------
+        tuple of numpy.ndarray
+            ``(ticks, conversions)`` normals (zeros without noise), ``(ticks, 2)`` uniforms
+            (ones without dropouts), ``(ticks, 4)`` normals (zeros without pressure noise).
+        """
+        c, rng = self.chain, self._rng
+        drawn = [(np.zeros((ticks, conversions)), rng.standard_normal, c.noise_K),
+                 (np.ones((ticks, 2)), rng.random, c.dropout_rate),
+                 (np.zeros((ticks, 4)), rng.standard_normal, c.pressure_noise_Pa)]
+        used = [(a, draw) for a, draw, on in drawn if on]
+        if len(used) == 1:          # one kind alone: one call draws the same numbers
+            used[0][0][:] = used[0][1](used[0][0].shape)
+        else:
+            for i in range(ticks):
+                for a, draw in used:
+                    a[i] = draw(a.shape[1])
+        return tuple(a for a, _, _ in drawn)
 
     def _inputs(self, t, piece=None):
         """Engine speed [rad/s] and ram air [m/s] at ``t``, right-continuous at steps; on
@@ -480,30 +555,14 @@ class TestCell:
         faulty = self._onset is not None and mid >= self._onset
         h = (end - start) / n
         y = self._y
-        if self._kernel is None:
-            plant = self.plant if faulty or self._healthy is None else self._healthy
-            for i in range(n):
-                t = start + i * h
-                k1 = self._rate(plant, pieces[k], t, y)
-                k2 = self._rate(plant, pieces[k], t + h / 2, y + h / 2 * k1)
-                k3 = self._rate(plant, pieces[k], t + h / 2, y + h / 2 * k2)
-                k4 = self._rate(plant, pieces[k], t + h, y + h * k3)
-                y = y + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
-            return y
-        rows, healthy, broken, cells, e_hyd, clock = self._kernel
-        plant = broken if faulty else healthy
-        if cells is None:
-            state = fastloop.held_steps((y[0], y[1], y[2], y[3], 0.0, 0.0, y[e_hyd], 0.0, 0.0),
-                                        start, n, h, rows[k], plant, self._volts)
-            y = y.copy()
-            y[:4] = state[:4]
-            y[e_hyd] = state[6]
-        else:        # the cell kernel steps the plant's own layout, up to E_hyd
-            y = np.concatenate((fastloop.held_cell_steps(y[:e_hyd + 1], start, n, h, rows[k],
-                                                         plant, cells, self._v_f),
-                                y[e_hyd + 1:]))
-        if clock is not None:
-            y[clock] = end
+        plant = self.plant if faulty or self._healthy is None else self._healthy
+        for i in range(n):
+            t = start + i * h
+            k1 = self._rate(plant, pieces[k], t, y)
+            k2 = self._rate(plant, pieces[k], t + h / 2, y + h / 2 * k1)
+            k3 = self._rate(plant, pieces[k], t + h / 2, y + h / 2 * k2)
+            k4 = self._rate(plant, pieces[k], t + h, y + h * k3)
+            y = y + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
         return y
 
     def _true_temperatures(self):
@@ -519,38 +578,43 @@ class TestCell:
         values.update(T_C=t_e, T_rin=t_rin, T_rout=t_r, T_amb=p.T_inf)
         return values
 
-    def _convert(self, temperature):
-        """One A/D conversion of a conditioned thermocouple signal [K]."""
+    def _convert(self, temperature, z):
+        """One A/D conversion of a conditioned thermocouple signal [K], ``z`` the standard
+        normal draw of its noise."""
         c = self.chain
         if c.noise_K:
-            temperature += c.noise_K * self._rng.standard_normal()
+            temperature += c.noise_K * z
         return _quantise(temperature, c.span_K[0], c.span_K[1], c.adc_bits)
 
     def _sample(self, all_inputs=False):
         """One DAQ tick: the multiplexer's current input, the speeds, pressures and flow."""
         c, p = self.chain, self.plant.params
         if c.mux_slot_s and not all_inputs:
-            name = MUX_INPUTS[self._scan % len(MUX_INPUTS)]
-            self._held[name] = self._convert(self._lagged[name])
+            names = [MUX_INPUTS[self._scan % len(MUX_INPUTS)]]
             self._scan += 1
         else:
-            for name in MUX_INPUTS:
-                self._held[name] = self._convert(self._lagged[name])
+            names = MUX_INPUTS
+        z_temp, u_drop, z_press = (a[0].tolist() for a in self._draw(1, len(names)))
+        for name, z in zip(names, z_temp):
+            self._held[name] = self._convert(self._lagged[name], z)
         w, _ = self._inputs(self.time)
         omega_fan, _ = self.plant.fan_state(self._y, self._v_f)
-        # One draw of the generator per channel, in the order fan, engine, P_A, P_B, P_S, P_T;
-        # drawn as arrays, which give the same numbers as scalar draws in turn.
-        draws = self._rng.random(2).tolist() if c.dropout_rate else (1.0, 1.0)
-        for name, value, draw in (("fan_rpm", rad_s_to_rpm(max(omega_fan, 0.0)), draws[0]),
-                                  ("engine_rpm", rad_s_to_rpm(w), draws[1])):
+        for name, value, draw in (("fan_rpm", rad_s_to_rpm(max(omega_fan, 0.0)), u_drop[0]),
+                                  ("engine_rpm", rad_s_to_rpm(w), u_drop[1])):
             self._speeds[name] = math.inf if draw < c.dropout_rate else value
         self._speeds["fan_rpm"] = self._sensor_faults.speed(self._speeds["fan_rpm"], self.time)
         if c.pressure_noise_Pa:
-            sigma = c.pressure_noise_Pa
-            self._pressure_noise = dict(zip(_PRESSURES, [
-                sigma * x for x in self._rng.standard_normal(len(_PRESSURES)).tolist()]))
+            self._pressure_noise = dict(zip(_PRESSURES, [c.pressure_noise_Pa * x
+                                                         for x in z_press]))
         self._sampled_volts = self._v_f
         self._m_rad = coolant_flow(w, p) * self.plant.valve_opening(self._y)
+
+
+def _check_clock(t_end, step):
+    if not (isinstance(step, (int, float)) and math.isfinite(step) and step > 0):
+        raise RigError(f"step must be a finite time > 0 s; got {step!r}")
+    if not (isinstance(t_end, (int, float)) and math.isfinite(t_end)):
+        raise RigError(f"t_end must be a finite time [s]; got {t_end!r}")
 
 
 def _reading(name):
@@ -598,6 +662,21 @@ def closed_loop(cell, controller, t_end=None, period=0.25):
         raise RigError(f"period must be a finite time > 0 s; got {period!r}")
     t_end = cell.profile.t_end if t_end is None else t_end
     t_ref = cell.profile.t_ref
+    if cell._kernel is not None and cell.speedup is None:
+        _check_clock(t_end, period)
+        cols = _compiled_loop(cell, controller, float(t_end), float(period))
+    else:
+        cols = _python_loop(cell, controller, t_end, period)
+    out = dict(zip(("t_s", "T_e_K", "T_r_K", "phi", "omega_fan_rpm", "T_e_meas_K",
+                    "T_rin_meas_K", "T_rout_meas_K", "omega_fan_meas_rpm", "V_f_V"), cols))
+    out["e_K"] = out["T_e_K"] - t_ref
+    out["e_meas_K"] = out["T_e_meas_K"] - t_ref
+    return out
+
+
+def _python_loop(cell, controller, t_end, period):
+    """:func:`closed_loop` through the cell's reads and writes, period by period."""
+    t_ref = cell.profile.t_ref
     is_pid = isinstance(controller, PID)
     integral, filtered = 0.0, None
     decay = math.exp(-period / controller.t_f) if is_pid else 0.0
@@ -617,9 +696,32 @@ def closed_loop(cell, controller, t_end=None, period=0.25):
         true = cell.truth()
         rows.append((t, true["T_e"], true["T_r"], true["phi"], rad_s_to_rpm(true["omega_fan"]),
                      e + t_ref, cell.T_rin, cell.T_rout, cell.fan_rpm, cell.V_f))
-    cols = np.array(rows).T
-    out = dict(zip(("t_s", "T_e_K", "T_r_K", "phi", "omega_fan_rpm", "T_e_meas_K",
-                    "T_rin_meas_K", "T_rout_meas_K", "omega_fan_meas_rpm", "V_f_V"), cols))
-    out["e_K"] = out["T_e_K"] - t_ref
-    out["e_meas_K"] = out["T_e_meas_K"] - t_ref
-    return out
+    return np.array(rows).T
+
+
+def _compiled_loop(cell, controller, t_end, period):
+    """:func:`closed_loop` in one call of :func:`ecool.rigloop.run`, the historian's rows
+    written after it as the reads and writes of :func:`_python_loop` write them."""
+    t_ref, p, f = cell.profile.t_ref, cell.plant.params, cell._sensor_faults
+    te_fault = 0.0 if f.fault is None or f.fault.channel != "T_e" else (
+        1.0 if f.fault.kind == "sensor_dropout" else 2.0)
+    law = ((1.0, controller.kp, controller.ki, controller.kd, controller.t_f,
+            controller.u_min, controller.u_max, float(controller.anti_windup), 0.0)
+           if isinstance(controller, PID) else
+           (2.0, controller.kp, 0.0, 0.0, 1.0, controller.u_min, controller.u_max, 0.0,
+            controller.bias))
+    decay = math.exp(-period / controller.t_f) if isinstance(controller, PID) else 0.0
+    # floats throughout: an int limit (u_min=0) would be another signature, compiled anew
+    control = tuple(float(x) for x in law + (
+        period, decay, t_ref, p.V_max, cell.chain.dac_bits, te_fault,
+        math.inf if f.fault is None else f.fault.onset, f.span_top))
+    rows = cell._run_compiled(period, t_end, control)
+    t, te_read, v_f, t_e, t_r, phi, omega_fan, t_rin, t_rout, fan = rows.T
+    for row in zip(t.tolist(), te_read.tolist(), v_f.tolist(), t_rin.tolist(),
+                   t_rout.tolist(), fan.tolist()):
+        cell.history.extend(((row[0], "read", "T_e", row[1]), (row[0], "write", "V_f", row[2]),
+                             (row[0], "read", "T_rin", row[3]),
+                             (row[0], "read", "T_rout", row[4]),
+                             (row[0], "read", "fan_rpm", row[5])))
+    return (t, t_e, t_r, phi, rad_s_to_rpm(omega_fan), (te_read - t_ref) + t_ref, t_rin, t_rout,
+            fan, v_f)

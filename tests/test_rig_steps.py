@@ -52,19 +52,19 @@ def run_both(**options):
     return cells
 
 
-def assert_same_readings(cells):
+def assert_same_readings(cells, rtol=1e-11):
     """The compiled cell's historian against the reference's: the same rows and dropouts, the
-    values to round-off, and the truth to round-off."""
+    values to round-off (``rtol``; the truth to ``rtol / 10``, at least 1e-12)."""
     compiled, python = (cells[m].history for m in ("compiled", "python"))
     assert [row[:3] for row in compiled] == [row[:3] for row in python]
     a, b = (np.array([row[3] for row in h]) for h in (compiled, python))
     assert np.array_equal(np.isinf(a), np.isinf(b))                # the same dropouts
     finite = np.isfinite(a)
     # round-off of the plant's own arithmetic: readings up to MPa (pressures) and 1e4 rpm
-    np.testing.assert_allclose(a[finite], b[finite], rtol=1e-11, atol=1e-9)
+    np.testing.assert_allclose(a[finite], b[finite], rtol=rtol, atol=1e-9)
     for name in ("T_e", "T_r", "phi"):
         assert cells["compiled"].truth()[name] == pytest.approx(
-            cells["python"].truth()[name], rel=1e-12, abs=1e-12)
+            cells["python"].truth()[name], rel=max(rtol / 10, 1e-12), abs=max(rtol / 10, 1e-12))
 
 
 @pytest.mark.parametrize("fault", FAULTS, ids=lambda f: f.kind if f else "healthy")
@@ -149,3 +149,91 @@ def test_the_cell_step_refuses_a_plant_without_transport_cells():
     from ecool.plant import Plant
     with pytest.raises(ValueError, match="held_cells needs a plant with transport cells"):
         fastloop.held_cells(Plant())
+
+
+# --- the compiled DAQ loop (ecool.rigloop) against the reference's ticks ---------------------
+
+DEFAULT = MeasurementChain()
+CHAINS = {"default": DEFAULT, "no-mux": dataclasses.replace(DEFAULT, mux_slot_s=0.0),
+          "no-lag-12-bit": dataclasses.replace(DEFAULT, lag_s=0.0, adc_bits=12),
+          "fast-mux": dataclasses.replace(DEFAULT, mux_slot_s=0.1), "ideal": IDEAL}
+SENSOR_FAULTS = [Fault("sensor_dropout", 300.0), Fault("sensor_stuck", 350.05),
+                 Fault("sensor_dropout", 320.0, channel="fan_rpm", rate=0.3)]
+
+
+def assert_same_logs(logs):
+    """Two closed_loop results: the same dropouts, the values to round-off, amplified: the
+    controller feeds the plant's round-off (states within 1e-11 relative, some 4e-9 K) back
+    into V_f, and eq. (2.3)'s slope and the fan map's turn it into the opening's and the fan
+    speed's (5e-12 and 2e-8 rpm measured); a wrong tick or draw moves them by 1e-4 and more."""
+    for key in logs["python"]:
+        a, b = logs["compiled"][key], logs["python"][key]
+        assert np.array_equal(np.isinf(a), np.isinf(b)), key
+        finite = np.isfinite(a)
+        scale = np.max(np.abs(b[finite]), initial=0.0)
+        np.testing.assert_allclose(a[finite], b[finite], rtol=1e-9, atol=1e-9 * scale,
+                                   err_msg=key)
+
+
+@pytest.mark.parametrize("controller, period, chain, fault", [
+    (TABLE_A1_PID, 0.25, "default", None), (TABLE_A1_PID, 1.0, "no-mux", None),
+    (POnly(kp=0.8), 0.3, "default", None), (TABLE_A1_PID, 0.25, "no-lag-12-bit", None),
+    (TABLE_A1_PID, 0.5, "fast-mux", FAULTS[1]), (POnly(kp=0.5), 0.25, "ideal", FAULTS[2]),
+    (TABLE_A1_PID, 0.25, "default", SENSOR_FAULTS[0]),
+    (TABLE_A1_PID, 0.25, "default", SENSOR_FAULTS[1]),
+    (TABLE_A1_PID, 0.75, "default", SENSOR_FAULTS[2])],
+    ids=["pid", "pid-1s-no-mux", "p-0.3s", "no-lag-12-bit", "fast-mux-stuck-open",
+         "ideal-fan-stopped", "te-dropout", "te-stuck", "fan-misses"])
+def test_compiled_loop_takes_the_reference_ticks(controller, period, chain, fault):
+    # the reference: every tick in Python (Plant.derivatives, the chain's own methods) and
+    # closed_loop's controller through the cell's reads and writes; 0.3 and 0.75 s periods
+    # end between ticks, the fast multiplexer ticks every 0.1 s
+    cells = {m: TestCell(OFF_GRID, method=m, seed=21, chain=CHAINS[chain], fault=fault)
+             for m in ("compiled", "python")}
+    logs = {m: closed_loop(cell, controller, t_end=480.0, period=period)
+            for m, cell in cells.items()}
+    assert np.max(logs["python"]["phi"]) > 0 and np.max(logs["python"]["V_f_V"]) > 1.0
+    assert_same_logs(logs)
+    assert_same_readings(cells, rtol=1e-9)      # the loop's amplified round-off (above)
+    # the generator where the reference leaves it, and the cell carries on alike: a write,
+    # an advance that ends inside a tick, every channel read
+    for cell in cells.values():
+        cell.V_f = 6.5
+        cell.advance(12.6)
+        for name in CHANNELS:
+            cell.read(name)
+    assert_same_readings(cells, rtol=1e-9)
+    assert cells["compiled"]._rng.random() == cells["python"]._rng.random()
+
+
+def test_a_long_advance_samples_every_tick_of_the_reference():
+    # one kernel call for 1300 s: the multiplexer's scan, the lags, the dropouts and a
+    # sensor fault's misses carry across the ticks as the reference's tick loop carries them
+    fault = Fault("sensor_dropout", 100.0, channel="fan_rpm", rate=0.5)
+    cells = {m: TestCell(method=m, seed=3, fault=fault, delay_cells=5)
+             for m in ("compiled", "python")}
+    for cell in cells.values():
+        cell.V_f = 4.0
+        cell.advance(1300.0)
+        cell.advance(0.1)
+        for _ in cell.clock(1330.0, 2.0):
+            for name in CHANNELS:
+                cell.read(name)
+    assert_same_readings(cells)
+    np.testing.assert_allclose(cells["compiled"]._y, cells["python"]._y, rtol=1e-11)
+    # 1300 s of 0.25 s ticks, then 14 advances of 2 s to 1328.1 s: 5200 + 14 * 8 slots
+    assert cells["compiled"]._scan == cells["python"]._scan == 5312
+    assert (cells["compiled"]._sensor_faults._rng.random()
+            == cells["python"]._sensor_faults._rng.random())
+
+
+def test_the_compiled_loop_is_the_fast_one():
+    # lab 5's first run, the PID on test 1 at 0.25 s: about 11,500 ticks; measured 1.4 s
+    # through Python per tick, 0.16 s in one kernel call (compile paid by the warm-up)
+    runs = {}
+    for method in ("compiled", "compiled", "python"):
+        cell = TestCell(engine_test(1), seed=5, method=method)
+        started = time.process_time()
+        closed_loop(cell, TABLE_A1_PID, t_end=600.0)
+        runs[method] = time.process_time() - started
+    assert runs["compiled"] < runs["python"] / 4

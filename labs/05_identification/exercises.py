@@ -135,11 +135,10 @@ LAB = Lab(
     preload=["ecool", "ecool.rig", "ecool.identification", "ecool.profiles", "ecool.engine",
              "ecool.units", "ecool.parameters", "control", "matplotlib", "matplotlib.pyplot"],
     seed="lab05-fopdt-pade-4b2d",
-    # the test cell steps its plant through ecool.fastloop's compiled RK4, the plain plant's
-    # and Part D's with transport cells: one tick of each compiles it (or loads it from
-    # numba's disk cache) in the fork server, once per batch
-    warm="from ecool.rig import TestCell\nTestCell().advance(0.25)\n"
-         "TestCell(delay_cells=1).advance(0.25)",
+    # the test cell runs its DAQ ticks in ecool.rigloop's compiled kernel, one signature for
+    # the plain plant, Part D's transport cells and closed_loop: one tick compiles it (or
+    # loads it from numba's disk cache) in the fork server, once per batch
+    warm="from ecool.rig import TestCell\nTestCell().advance(0.25)",
     questions=[
         Question(
             "q1", function="fill_dropouts", points=1, reference=identification.fill_dropouts,
