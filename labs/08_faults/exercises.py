@@ -118,10 +118,12 @@ LAB = Lab(
              "ecool.engine", "ecool.units", "ecool.parameters", "matplotlib",
              "matplotlib.pyplot"],
     # one short run of the compiled loop (every simulation of the handout uses it, its fault
-    # runs the same machine code: the faulty plant is data, not another signature): every
-    # sandbox inherits its machine code
+    # runs the same machine code: the faulty plant is data, not another signature) and one
+    # tick of the compiled test cell (the sensor faults' runs): every sandbox inherits their
+    # machine code
     warm="from ecool.profiles import engine_test\nfrom ecool.simulate import simulate\n"
-         "simulate(engine_test(1), t_end=60.0, method='compiled')",
+         "from ecool.rig import TestCell\n"
+         "simulate(engine_test(1), t_end=60.0, method='compiled')\nTestCell().advance(0.25)",
     seed="lab08-faults-residual-7c1e",
     questions=[
         Question(
