@@ -18,7 +18,7 @@ P = PlantParameters()
 
 T_COIL = np.linspace(0.0, 0.025, 51)       # coil step grid [s]: 0-25 ms, about 5.6 L/R
 T_COIL_COARSE = np.linspace(0.0, 0.1, 11)  # a coarser, longer grid [s]
-T_SPOOL = np.linspace(0.0, 0.5, 101)       # spool step grid [s]: about 7 slow time constants
+T_SPOOL = np.linspace(0.0, 0.25, 101)      # spool step grid [s]: 3.6 slow time constants (97 %)
 T_SPOOL_SHORT = np.linspace(0.0, 0.05, 26)  # the first 50 ms [s], where the coil lag shows
 
 FORBID_STEADY = ["ecool.hydraulics.steady_drive", "ecool.hydraulics.steady_drive_map"]
@@ -90,8 +90,11 @@ LAB = Lab(
                  forbid=["ecool.hydraulics.spool_acceleration"],
                  public=[Case(7.34, T_SPOOL, label="7.34 V step")],
                  # Most cases are the first 50 ms, where the damping sets the response: the
-                 # flow-force damping b_ff is 0.15 % of b_val, and over the whole 0.5 s its
-                 # omission stays inside the tolerance.
+                 # flow-force damping b_ff is 0.15 % of b_val, and over the whole step its
+                 # omission stays inside the tolerance. The two long cases end at 0.25 s, 97 %
+                 # of the rest position: a student's step costs its integrator per simulated
+                 # second (the example's hand-written RK4, 1 s of CPU per second), and 0.5 s
+                 # killed no mutant that 0.25 s spares (grader audit, both grids).
                  hidden=[Case(2.0, T_SPOOL), Case(10.0, T_SPOOL_SHORT), Case(4.0, T_SPOOL_SHORT)],
                  draw=Draw(2, v_s=(1.0, 10.0), t=T_SPOOL_SHORT),
                  equivalent={"drop: p.b_val + b_ff -> p.b_val":
