@@ -371,6 +371,11 @@ class SensorFaults:
             return math.inf
         return value
 
+    @property
+    def misses_speed(self):
+        """Whether the fault loses fan-speed samples (its own draws, :meth:`speed_draws`)."""
+        return self.fault is not None and self.fault.channel == "fan_rpm"
+
     def speed_draws(self, times):
         """The draws :meth:`speed` makes at fan-speed samples at ``times``, drawn at once
         (``nan`` where it makes none): a sample is lost where its draw is below the rate.
@@ -381,7 +386,7 @@ class SensorFaults:
             Lab times of the samples [s], in order.
         """
         draws = np.full(len(times), math.nan)
-        if self.fault is not None and self.fault.channel == "fan_rpm":
+        if self.misses_speed:
             hit = times >= self.fault.onset
             draws[hit] = self._rng.random(int(np.count_nonzero(hit)))
         return draws

@@ -452,8 +452,11 @@ class TestCell:
         ticks = int(full.sum())
         z_temp, u_drop, z_press = self._draw(ticks, 1 if self.chain.mux_slot_s else
                                              len(MUX_INPUTS))
-        times = np.add.accumulate(np.r_[self.time, steps])[1:][full == 1]
-        u_miss = self._sensor_faults.speed_draws(times)
+        if self._sensor_faults.misses_speed:
+            times = np.add.accumulate(np.concatenate(([self.time], steps)))[1:][full == 1]
+            u_miss = self._sensor_faults.speed_draws(times)
+        else:
+            u_miss = np.full(ticks, math.nan)
         mem = np.array([self._lagged[n] for n in MUX_INPUTS] + [self._held[n] for n in MUX_INPUTS]
                        + [self._scan, self._speeds["fan_rpm"], math.nan, 0.0, 0.0,
                           self._sensor_faults.frozen, self._v_f, 0.0, math.nan,
@@ -491,18 +494,11 @@ class TestCell:
             ``(ticks, conversions)`` normals (zeros without noise), ``(ticks, 2)`` uniforms
             (ones without dropouts), ``(ticks, 4)`` normals (zeros without pressure noise).
         """
-        c, rng = self.chain, self._rng
-        drawn = [(np.zeros((ticks, conversions)), rng.standard_normal, c.noise_K),
-                 (np.ones((ticks, 2)), rng.random, c.dropout_rate),
-                 (np.zeros((ticks, 4)), rng.standard_normal, c.pressure_noise_Pa)]
-        used = [(a, draw) for a, draw, on in drawn if on]
-        if len(used) == 1:          # one kind alone: one call draws the same numbers
-            used[0][0][:] = used[0][1](used[0][0].shape)
-        else:
-            for i in range(ticks):
-                for a, draw in used:
-                    a[i] = draw(a.shape[1])
-        return tuple(a for a, _, _ in drawn)
+        c = self.chain
+        drawn = np.zeros((ticks, conversions)), np.ones((ticks, 2)), np.zeros((ticks, 4))
+        rigloop.draws(self._rng, *drawn, bool(c.noise_K), bool(c.dropout_rate),
+                      bool(c.pressure_noise_Pa))
+        return drawn
 
     def _inputs(self, t, piece=None):
         """Engine speed [rad/s] and ram air [m/s] at ``t``, right-continuous at steps; on

@@ -15,9 +15,9 @@ arithmetic in the same order, in one call of a numba kernel (plain Python withou
 * in :func:`closed_loop`, the Table A.1 controller on the measured ``T_e`` every period,
   the D/A's clip and quantisation of its write.
 
-The random numbers are drawn by the cell, in its documented order, before the kernel runs
-(``TestCell._draw``): none depends on the plant, so the stream is the reference's and the
-generator ends where the reference leaves it. What only the last tick sets (engine speed,
+The random numbers are drawn before the kernel runs, in the cell's documented order
+(:func:`draws`, which the reference's ticks use too): none depends on the plant, so the stream
+is the reference's and the generator ends where the reference leaves it. What only the last tick sets (engine speed,
 pressure noise, flow) the cell completes after the kernel from the last tick's draws.
 ``tests/test_rig_steps.py`` holds the compiled cell to the reference's historian, truth and
 generator.
@@ -87,6 +87,36 @@ def schedule(time, dt, tick, t_end):
         a += 1
     first[a] = n
     return steps[:n], full[:n], first[:a + 1]
+
+
+@_jit()
+def draws(rng, z_temp, u_drop, z_press, noise, drop, press):
+    """Fill the DAQ ticks' random numbers from ``rng`` in ``TestCell``'s documented order
+    per tick: a standard normal per conversion (``noise``), two uniforms (``drop``: the fan's
+    and the engine's dropouts), four standard normals (``press``: the pressures' noise).
+    numba draws from a NumPy ``Generator`` with NumPy's own algorithms, so the numbers, and
+    where the generator stops, are NumPy's scalar draws in the same order.
+
+    Parameters
+    ----------
+    rng : numpy.random.Generator
+        The cell's generator (advanced).
+    z_temp, u_drop, z_press : numpy.ndarray
+        ``(ticks, conversions)``, ``(ticks, 2)`` and ``(ticks, 4)`` arrays, filled where
+        their flag is set and left as they are elsewhere.
+    noise, drop, press : bool
+        Which draws the chain makes.
+    """
+    for i in range(z_temp.shape[0]):
+        if noise:
+            for j in range(z_temp.shape[1]):
+                z_temp[i, j] = rng.standard_normal()
+        if drop:
+            u_drop[i, 0] = rng.random()
+            u_drop[i, 1] = rng.random()
+        if press:
+            for j in range(4):
+                z_press[i, j] = rng.standard_normal()
 
 
 @_jit(inline=True)
