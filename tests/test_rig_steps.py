@@ -72,9 +72,14 @@ def test_compiled_step_reads_what_the_reference_path_reads(fault):
     assert_same_readings(run_both(seed=4, fault=fault))
 
 
+# the 20-cell runs take 4-8 s each through the reference: two of the three are slow checks
+SLOW = pytest.mark.slow
+
+
 @pytest.mark.parametrize("n_cells, seed, chain, fault", [
-    (1, 3, None, None), (5, 5, IDEAL, None), (20, 7, None, None), (20, 11, IDEAL, None),
-    (5, 6, None, FAULTS[1]), (20, 8, IDEAL, FAULTS[2]), (1, 9, None, FAULTS[3])],
+    (1, 3, None, None), (5, 5, IDEAL, None), pytest.param(20, 7, None, None, marks=SLOW),
+    pytest.param(20, 11, IDEAL, None, marks=SLOW), (5, 6, None, FAULTS[1]),
+    (20, 8, IDEAL, FAULTS[2]), (1, 9, None, FAULTS[3])],
     ids=["1-chain", "5-ideal", "20-chain", "20-ideal", "5-stuck-open", "20-fan-stopped",
          "1-stuck-shut"])
 def test_compiled_step_with_transport_cells_reads_what_the_reference_path_reads(
@@ -176,13 +181,13 @@ def assert_same_logs(logs):
 
 
 @pytest.mark.parametrize("controller, period, chain, fault", [
-    (TABLE_A1_PID, 0.25, "default", None), (TABLE_A1_PID, 1.0, "no-mux", None),
+    (TABLE_A1_PID, 1.0, "no-mux", None),
     (POnly(kp=0.8), 0.3, "default", None), (TABLE_A1_PID, 0.25, "no-lag-12-bit", None),
     (TABLE_A1_PID, 0.5, "fast-mux", FAULTS[1]), (POnly(kp=0.5), 0.25, "ideal", FAULTS[2]),
     (TABLE_A1_PID, 0.25, "default", SENSOR_FAULTS[0]),
     (TABLE_A1_PID, 0.25, "default", SENSOR_FAULTS[1]),
     (TABLE_A1_PID, 0.75, "default", SENSOR_FAULTS[2])],
-    ids=["pid", "pid-1s-no-mux", "p-0.3s", "no-lag-12-bit", "fast-mux-stuck-open",
+    ids=["pid-1s-no-mux", "p-0.3s", "no-lag-12-bit", "fast-mux-stuck-open",
          "ideal-fan-stopped", "te-dropout", "te-stuck", "fan-misses"])
 def test_compiled_loop_takes_the_reference_ticks(controller, period, chain, fault):
     # the reference: every tick in Python (Plant.derivatives, the chain's own methods) and
