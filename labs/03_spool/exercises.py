@@ -1,15 +1,21 @@
 """Lab 3: spool valve dynamics of the hydraulic fan drive (Patil 2012, eq. 2.10-2.19).
 
-Expected outputs are computed from ``ecool`` at grading time: q1, q2 and q5 by the reference
-functions below (thin wrappers of ``ecool.hydraulics``), q3, q4 and q6 by the master's solution,
-which calls ``ecool.hydraulics`` itself. The functions a question asks the student to write are
-forbidden for that question.
+Expected outputs are computed from ``ecool`` at grading time by the reference functions
+below, built on ``ecool.hydraulics`` (eq. 2.10, 2.14, the flow forces, the steady drive), not
+on the master's solutions: loading the lab runs no notebook, and the master, graded as a
+submission in the slow checks, is an independent check of them. The functions a question
+asks the student to write are forbidden for that question.
 """
+
+import math
+
 
 import numpy as np
 from scipy.integrate import solve_ivp
+from scipy.optimize import brentq
 
-from ecool.hydraulics import coil_current_rate, solenoid_force, steady_drive
+from ecool.hydraulics import (coil_current_rate, flow_force_coefficients, solenoid_force,
+                              spool_acceleration, steady_drive)
 from ecool.parameters import PlantParameters
 from grader.compare import Array, Curve, Scalar
 from grader.exercise import Case, Draw, Lab, Question
@@ -41,9 +47,42 @@ def spool_rest_reference(v_f):
     return np.array([solenoid_force(v_f / P.R_coil, P), steady_drive(v_f, P).spool])
 
 
+def spool_modes_reference(v_f):
+    """``[omega_n [rad/s], zeta [-]]`` of eq. (2.14) linearised at ``v_f`` [V]: stiffness
+    ``k_val + k_ff`` and damping ``b_val + b_ff``, the flow-force terms of
+    ``ecool.hydraulics.flow_force_coefficients``."""
+    k_ff, b_ff = flow_force_coefficients(v_f, P)
+    stiffness, damping = P.k_val + k_ff, P.b_val + b_ff
+    return np.array([math.sqrt(stiffness / P.m_s),
+                     damping / (2.0 * math.sqrt(stiffness * P.m_s))])
+
+
+def spool_step_reference(v_s, t):
+    """Spool position [m] on the times ``t`` [s] after a step of ``v_s`` [V] from rest:
+    ecool's eq. (2.10) (``coil_current_rate``) and eq. (2.14) (``spool_acceleration``, the
+    force of the present current) integrated to rtol 1e-9, atol far below the 0.1-0.5 mm
+    travel (LSODA: the fast mode is 0.65 ms, the slow one 70 ms)."""
+    t = np.asarray(t, dtype=float)
+
+    def rhs(_, y):
+        i, x, x_dot = y
+        return [coil_current_rate(i, v_s, P), x_dot, spool_acceleration(x, x_dot, i, v_s, P)]
+
+    sol = solve_ivp(rhs, (0.0, float(t[-1])), [0.0, 0.0, 0.0], method="LSODA", t_eval=t,
+                    rtol=1e-9, atol=[1e-12, 1e-14, 1e-12])
+    return sol.y[1]
+
+
 def steady_fan_speed_reference(v_f):
     """Steady fan speed [rad/s] at a constant valve voltage ``v_f`` [V]."""
     return steady_drive(v_f, P).omega_fan
+
+
+def v_553_reference():
+    """The valve voltage [V] whose steady hydraulic power ``P_L Q_L`` is 553 W (Table 2.3,
+    test 1): the root of ``steady_drive(v).power - 553`` over 1-10 V (the power rises
+    monotonically with the voltage)."""
+    return brentq(lambda v: steady_drive(v, P).power - 553.0, 1.0, 10.0, xtol=1e-10)
 
 
 LAB = Lab(
@@ -75,7 +114,7 @@ LAB = Lab(
                       "x = F_s / (k_val + k_ff), k_ff from flow_force_coefficients(v_f, p)",
                  stub="return np.array([F_s, x]): solenoid force [N] and resting spool "
                       "position [m] at the constant voltage v_f [V]"),
-        Question("q3", function="spool_modes", points=2, reference="master",
+        Question("q3", function="spool_modes", points=2, reference=spool_modes_reference,
                  compare=Array(rtol=1e-6, atol=1e-9), params=("v_f",),
                  public=[Case(7.34, label="7.34 V"), Case(2.65)],
                  hidden=[Case(0.0), Case(6.1)],
@@ -85,7 +124,7 @@ LAB = Lab(
                       "B = b_val + b_ff (both flow-force terms, at this voltage)",
                  stub="return np.array([omega_n, zeta]): natural frequency [rad/s] and damping "
                       "ratio [-] of the spool with flow forces at v_f [V]"),
-        Question("q4", function="spool_step", points=3, reference="master",
+        Question("q4", function="spool_step", points=3, reference=spool_step_reference,
                  compare=Curve(rtol=1e-3, atol=1e-9), params=("v_s", "t"),
                  forbid=["ecool.hydraulics.spool_acceleration"],
                  public=[Case(7.34, T_SPOOL, label="7.34 V step")],
@@ -137,7 +176,7 @@ LAB = Lab(
                       "and a few thousand rad/s (brentq); at 0 V the spool is closed and the "
                       "fan stands still",
                  stub="return the steady fan speed [rad/s] at the constant voltage v_f [V]"),
-        Question("q6", function="V_553", points=2, kind="variable", reference="master",
+        Question("q6", function="V_553", points=2, kind="variable", reference=v_553_reference,
                  compare=Scalar(rtol=0.0, atol=0.005),
                  hint="the steady hydraulic power P_L Q_L [W] rises monotonically with the "
                       "voltage: solve P_L Q_L = 553 W (0.553 kW, Table 2.3 test 1) for v_f; "
