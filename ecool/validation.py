@@ -24,7 +24,8 @@ from .units import rpm_to_rad_s
 
 __all__ = ["Target", "TABLE_2_1", "validation_targets", "format_table", "write_report",
            "DELAY_CELLS", "p_only_explanation", "compiled_errors", "compiled_full_errors",
-           "compiled_fault_errors", "COMPILED_TOLERANCE_K", "COMPILED_FAULTS"]
+           "compiled_fault_errors", "compiled_feedback_errors", "COMPILED_TOLERANCE_K",
+           "COMPILED_FAULTS", "COMPILED_FEEDBACK"]
 
 # Table 2.1: test -> (event time [s], engine speed [rpm], |e_Te| [K]).
 TABLE_2_1 = {1: (2323, 1935, 0.25), 2: (2717, 2308, 0.32), 3: (2694, 2143, 0.44),
@@ -42,6 +43,11 @@ COMPILED_FAULTS = ((1, "thermostat_stuck@1300,opening=0"), (1, "thermostat_stuck
 """Plant faults of ``ecool.faults`` (``Fault.parse`` text) on which the compiled loop is held
 to the adaptive path: each kind on test 1 (no ram air) and test 5 (ram air from 2910 s), at
 idle and at high speed, one onset off the 1 s grid each."""
+COMPILED_FEEDBACK = ((1.0, 0.0), 8.2), ((1.0, 0.1), 1.0), ((10.0, 1.0), 0.1)
+"""LQR designs ``(q, r)`` of ``ecool.linearize.lqr_controller`` (weights on the ``T_e`` and
+``T_r`` deviations, on the voltage) on which the compiled loop is held to the adaptive path:
+lab 6's gentle design priced by the fan's power (never saturated), the default, and a stiff
+one that saturates at both limits."""
 
 
 @dataclass(frozen=True)
@@ -160,7 +166,10 @@ def validation_targets(params=None):
             ("compiled_full_errors", compiled_full_errors, "compiled full-fidelity loop",
              "tests 1-10", "as the reduced compiled loop; full and reduced differ by 8-58 mK"),
             ("compiled_fault_errors", compiled_fault_errors, "compiled loop with a plant fault",
-             f"{len(COMPILED_FAULTS)} faults on tests 1 and 5", "as the healthy compiled loop")):
+             f"{len(COMPILED_FAULTS)} faults on tests 1 and 5", "as the healthy compiled loop"),
+            ("compiled_feedback_errors", compiled_feedback_errors,
+             "compiled loop under LQR state feedback",
+             f"{len(COMPILED_FEEDBACK)} designs on tests 1 and 5", "as the PID's")):
         rows = runs[key] = errors(p)
         worst = max(rows, key=lambda r: r[2])
         out.append(Target(f"{name} against the adaptive path, {scope}",
@@ -232,6 +241,38 @@ def compiled_fault_errors(params=None):
         run = simulate(prof, ctrl, params=params, method="compiled", fault=fault)
         rows.append((test, text, float(np.max(np.abs(run["T_e_K"] - ref["T_e_K"]))),
                      float(np.max(np.abs(run["omega_fan_rpm"] - ref["omega_fan_rpm"])))))
+    return rows
+
+
+def compiled_feedback_errors(params=None):
+    """The compiled loop under LQR state feedback against the adaptive path.
+
+    Each design of ``COMPILED_FEEDBACK`` (``ecool.linearize.lqr_controller`` at the test's
+    operating point, the thesis's future work (a), Section 4.2) on tests 1 and 5, the whole
+    test; the reference is the adaptive path at rtol 1e-9.
+
+    Parameters
+    ----------
+    params : PlantParameters, optional
+        The plant's parameters (default: the thesis values), for both paths and the design.
+
+    Returns
+    -------
+    list of tuple
+        ``(test, design text, max |dT_e| [K], max |d omega_fan| [rpm])``.
+    """
+    from .linearize import lqr_controller     # python-control: imported only when measured
+
+    rows = []
+    for test in (1, 5):
+        prof = engine_test(test)
+        for q, r in COMPILED_FEEDBACK:
+            ctrl = lqr_controller(prof, params, q=q, r=r)
+            ref = simulate(prof, ctrl, params=params, rtol=1e-9)
+            run = simulate(prof, ctrl, params=params, method="compiled")
+            rows.append((test, f"q = {q}, r = {r:g}",
+                         float(np.max(np.abs(run["T_e_K"] - ref["T_e_K"]))),
+                         float(np.max(np.abs(run["omega_fan_rpm"] - ref["omega_fan_rpm"])))))
     return rows
 
 
@@ -490,6 +531,17 @@ def write_report(path, figures_dir=None, params=None):
         "|---|---|---|---|",
         *[f"| {t} | `{f}` | {1e3 * de:.2f} | {dw:.2f} |"
           for t, f, de, dw in runs["compiled_fault_errors"]],
+        "",
+        "**Compiled loop under LQR state feedback.** `simulate(..., method=\"compiled\")` "
+        "with an `ecool.linearize.StateFeedback` (the kernel's controller kind 2, "
+        "`lqr_controller` at the test's operating point, thesis future work (a)) against the "
+        "adaptive path with the same controller at rtol 1e-9, over the whole test:",
+        "",
+        "| test | design (weights on T_e, T_r; on V_f) | max \\|dT_e\\| [mK] | "
+        "max \\|d omega_fan\\| [rpm] |",
+        "|---|---|---|---|",
+        *[f"| {t} | {d} | {1e3 * de:.2f} | {dw:.2f} |"
+          for t, d, de, dw in runs["compiled_feedback_errors"]],
         "",
         "**Compiled loop, full fidelity.** `simulate(..., fidelity=\"full\", "
         "method=\"compiled\")` (`ecool.fastloop_full`: the slow states on the RK4 above, "

@@ -31,7 +31,7 @@ from ecool.plant import Plant
 from ecool.profiles import Profile, TABLE_A2, engine_test
 from ecool.simulate import simulate
 from ecool.units import rpm_to_rad_s
-from ecool.validation import COMPILED_TOLERANCE_K
+from ecool.validation import COMPILED_FEEDBACK, COMPILED_TOLERANCE_K
 
 P = PlantParameters()
 TOLERANCE_K = 0.010
@@ -158,8 +158,8 @@ def test_unclamped_pid_and_manual_reset_follow_the_reference():
 
 # LQR designs of ecool.linearize (q on T_e and T_r deviations, r on the voltage): lab 6's
 # gentle design priced by the fan's power (r = 8.2, never saturated), the default and a stiff
-# one that saturates at both limits.
-LQR_DESIGNS = [((1.0, 0.0), 8.2), ((1.0, 0.1), 1.0), ((10.0, 1.0), 0.1)]
+# one that saturates at both limits; docs/validation.md reports the same designs.
+LQR_DESIGNS = COMPILED_FEEDBACK
 
 
 @pytest.mark.parametrize("test", [1, 5])
