@@ -21,7 +21,7 @@ import numpy as np
 from .csvfile import read_csv
 from .errors import InputError, where
 
-__all__ = ["SCALES", "MISSING", "load_labels", "convert_columns"]
+__all__ = ["SCALES", "MISSING", "load_labels", "convert_columns", "integer_answers"]
 
 SCALES = {
     "agreement": {"strongly disagree": 1, "disagree": 2, "neutral": 3,
@@ -156,11 +156,9 @@ def convert_columns(table, columns, *, scale=(1.0, 5.0), labels=None):
         mark nor a known label, or that is outside the scale; or of two labels from
         different built-in scales.
     """
-    digits = table.digit_codes(columns)
-    if digits is not None and digits.size and scale[0] <= int(digits.min()) - _ZERO and \
-            int(digits.max()) - _ZERO <= scale[1]:
-        # the fast path's one-digit answers, every one within the scale: each its own score
-        return digits - float(_ZERO), None
+    answers = integer_answers(table, columns, scale=scale)
+    if answers is not None:
+        return answers.astype(float), None
     rows = table.n_rows
     out = np.empty((rows, len(columns)))
     parsed, texts = [], {}
@@ -223,6 +221,30 @@ def convert_columns(table, columns, *, scale=(1.0, 5.0), labels=None):
     for j, values in others:
         out[:, j] = values
     return out, used
+
+
+def integer_answers(table, columns, *, scale=(1.0, 5.0)):
+    """The answers of the given columns as integers, if the fast reader found one digit each.
+
+    Parameters
+    ----------
+    table, columns, scale
+        As :func:`convert_columns` (the table, the items' column indices, the lowest and
+        highest possible score ``[points]``).
+
+    Returns
+    -------
+    numpy.ndarray of uint8, shape (rows, len(columns)), or None
+        Each digit its own score (none missing), when the fast path of
+        :func:`assessment.table.read_table` read these columns and every digit is within
+        ``scale``; else ``None`` (:func:`convert_columns` then reads them, and names the first
+        cell outside the scale).
+    """
+    digits = table.digit_codes(columns)
+    if digits is None or not digits.size or not (
+            scale[0] <= int(digits.min()) - _ZERO and int(digits.max()) - _ZERO <= scale[1]):
+        return None
+    return digits - np.uint8(_ZERO)
 
 
 def _fail(table, column, distinct, k, message):

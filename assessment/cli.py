@@ -5,7 +5,13 @@ Bad input prints one line on stderr and exits with status 2, without a traceback
 
 import argparse
 import logging
+import os
 import sys
+
+# The report's arrays are tall and narrow and its few matrix products tiny: OpenBLAS's worker
+# threads (started when numpy is imported, which is after this line) only spin, about a
+# second of CPU on 2 M rows and a third of numpy's import. One thread, unless the user chose.
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 __all__ = ["main", "build_parser"]
 

@@ -146,8 +146,14 @@ def scan_digits(data, start, ncols, delimiter, first_line):
     if (key_length < 0).any():
         return None
     tail = _windows(buf, ends - 2 * q, 2 * q)
-    answers = tail[:, 1::2]
-    if (tail[:, 0::2] != delimiter).any() or ((answers - np.uint8(_ZERO)) > 9).any():
+    # checked by reductions (min, max) rather than by comparisons, which would each make a
+    # boolean array as large as the answers
+    marks = tail[:, 0::2]
+    if int(marks.min()) != delimiter or int(marks.max()) != delimiter:
+        return None
+    answers = np.ascontiguousarray(tail[:, 1::2])     # rows of q bytes, no stride
+    del tail, marks
+    if int(answers.min()) < _ZERO or int(answers.max()) > _ZERO + 9:
         return None
     width = int(key_length.max())
     keys = _windows(buf, begins, width)

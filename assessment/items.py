@@ -48,16 +48,17 @@ def item_table(survey):
     bounds = np.concatenate([[0], np.cumsum(np.bincount(label, minlength=n_terms * k))])
     for b in range(n_terms * k):
         rows = as_slice(order[bounds[b]:bounds[b + 1]])
-        X = survey.scores[rows]
+        size = int(bounds[b + 1] - bounds[b])
         total, squares = block_totals(survey, rows, b)    # shared with the goal scores
         with np.errstate(invalid="ignore", divide="ignore"):
             if not np.isnan(total).any():   # every answer there: no masks, no pass here
-                count = np.full(X.shape[1], X.shape[0])
-                m = total / X.shape[0]
+                count = np.full(total.size, size)
+                m = total / size
                 # from the raw sum of squares: on a bounded scale the cancellation is far
                 # below the table's two decimals
                 var = (squares - count * m * m) / (count - 1)
             else:
+                X = survey.scores[rows]
                 ok = ~np.isnan(X)
                 count = ok.sum(0)
                 m = np.where(ok, X, 0.0).sum(0) / count

@@ -11,7 +11,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["GoalScores", "goal_scores", "POOLED", "as_slice", "block_totals"]
+__all__ = ["GoalScores", "goal_scores", "POOLED", "as_slice", "block_totals", "answer_matrix",
+           "column_sums"]
 
 log = logging.getLogger(__name__)
 
@@ -83,7 +84,7 @@ def _groups(survey):
     Students are numbered by the survey's student codes, so within a term the groups are in
     the order of ``np.unique`` of the ids, as the term's students always were.
     """
-    n_rows = survey.scores.shape[0]
+    n_rows = survey.student.shape[0]
     n_ids = int(survey.codes["student"].max()) + 1 if n_rows else 0
     key = survey.codes["term"].astype(np.int64) * n_ids + survey.codes["student"]
     size = len(survey.terms) * n_ids
@@ -102,9 +103,20 @@ def _groups(survey):
 def _row_goal_means(scores, goal_columns):
     """Each row's mean over each goal's items, shape (rows, goals); ``nan`` if one is missing.
 
-    One ``np.add.reduceat`` over the item columns (put goal by goal first if a goal's items
-    are not adjacent); no BLAS call, whose threads only add overhead on a tall, narrow array.
+    Integer answers (``uint8``): the sums column by column in ``uint16``, a pass of two bytes
+    a row per item, then one division each; the same floats as a float sum, whose partial
+    sums of small integers are exact. Float scores: one ``np.add.reduceat`` over the item
+    columns (put goal by goal first if a goal's items are not adjacent); no BLAS call, whose
+    threads only add overhead on a tall, narrow array.
     """
+    if scores.dtype == np.uint8:
+        means = np.empty((scores.shape[0], len(goal_columns)))
+        for g, cols in enumerate(goal_columns):
+            total = scores[:, cols[0]].astype(np.uint16)
+            for c in cols[1:]:
+                total += scores[:, c]
+            np.divide(total, len(cols), out=means[:, g])
+        return means
     flat = [c for cols in goal_columns for c in cols]
     if flat != list(range(flat[0], flat[0] + len(flat))):
         scores = scores[:, flat]
@@ -137,9 +149,45 @@ def block_totals(survey, rows, block):
     """
     totals = survey.block_sums.get(block)
     if totals is None:
-        B = survey.scores[rows]
-        totals = survey.block_sums[block] = (B.sum(0), np.einsum("ij,ij->j", B, B))
+        totals = survey.block_sums[block] = column_sums(answer_matrix(survey)[rows])
     return totals
+
+
+def answer_matrix(survey):
+    """The survey's integer answers if it holds them (see :attr:`Survey.answers`), else its
+    float scores.
+
+    Parameters
+    ----------
+    survey : Survey
+        The answers.
+
+    Returns
+    -------
+    numpy.ndarray, shape (rows, items)
+        ``uint8`` or float.
+    """
+    return survey.answers if survey.answers is not None else survey.scores
+
+
+def column_sums(X):
+    """Sum and sum of squares of each column, as floats.
+
+    Parameters
+    ----------
+    X : numpy.ndarray, shape (rows, columns)
+        Float scores, or ``uint8`` answers (summed in ``int64``: exact, the same floats as a
+        float sum of the same small integers).
+
+    Returns
+    -------
+    tuple of numpy.ndarray of float
+        ``(sum, sum of squares)`` per column, ``nan`` where a column holds one.
+    """
+    if X.dtype == np.uint8:
+        return (X.sum(0, dtype=np.int64).astype(float),
+                np.einsum("ij,ij->j", X, X, dtype=np.int64).astype(float))
+    return X.sum(0), np.einsum("ij,ij->j", X, X)
 
 
 def as_slice(index):
@@ -229,7 +277,7 @@ def goal_scores(survey, *, pooled=True, keep_items=False, item_sums=True):
     spans = [slice(c[0], c[-1] + 1) if c == list(range(c[0], c[-1] + 1)) else c
              for c in goals.values()]
     k, n_terms = len(survey.phases), len(survey.terms)
-    scores = survey.scores
+    scores = answer_matrix(survey)
     group, group_term = _groups(survey)
     means = _row_goal_means(scores, list(goals.values()))
     label = (survey.codes["term"] * k + survey.codes["phase"]).astype(
@@ -273,8 +321,9 @@ def goal_scores(survey, *, pooled=True, keep_items=False, item_sums=True):
                     sums.append(total[span])
                     squares.append(total_sq[span])
                 else:
-                    sums.append(X.sum(0))
-                    squares.append(np.einsum("ij,ij->j", X, X))
+                    total, total_sq = column_sums(X)
+                    sums.append(total)
+                    squares.append(total_sq)
                 if keep_items:
                     Z = np.empty((n, X.shape[1]))
                     Z[loc[keep[loc]] if not every else loc] = X

@@ -20,7 +20,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .answers import SCALES, convert_columns, load_labels
+from .answers import SCALES, convert_columns, integer_answers, load_labels
 from .columns import factorize, find_layout
 from .csvfile import read_csv
 from .errors import InputError, where
@@ -66,7 +66,8 @@ class Survey:
     items : list of str
         Item names, the columns of ``scores``.
     scores : numpy.ndarray of float, shape (rows, items)
-        Answers; ``nan`` where the answer is missing.
+        Answers; ``nan`` where the answer is missing (a property: made from ``answers`` when
+        first asked for, if the survey holds those).
     item_map : ItemMap
         Item → goal map (every item of the survey is in it).
     phases : list of str
@@ -85,7 +86,7 @@ class Survey:
     term: np.ndarray
     phase: np.ndarray
     items: list
-    scores: np.ndarray
+    _scores: np.ndarray
     item_map: ItemMap
     phases: list
     terms: list
@@ -106,6 +107,17 @@ class Survey:
     block_sums: dict = field(default_factory=dict, repr=False)
     """Per-item sums and sums of squares of each term × phase block, kept by
     :func:`assessment.paired.block_totals` once computed."""
+    answers: np.ndarray = field(default=None, repr=False)
+    """The answers as ``uint8`` integers, shape (rows, items), when each is an integer and
+    none is missing (a Likert file read by the fast reader), else ``None``: goal scores and
+    item sums are then integer sums, exact, without a float matrix eight times the size."""
+
+    @property
+    def scores(self):
+        """numpy.ndarray of float, shape (rows, items): the answers, ``nan`` where missing."""
+        if self._scores is None:
+            self._scores = self.answers.astype(float)
+        return self._scores
 
 
 def load_items(path):
@@ -175,7 +187,8 @@ def _key_column(table, j, name, given):
 
 
 def _read_file(path, item_map, *, scale, labels, term, phase, options):
-    """Keys (bytes), item names, scores, lines and notes of one survey file."""
+    """Keys (bytes), item names, scores (``uint8`` if :func:`integer_answers` read them, else
+    float), lines and notes of one survey file."""
     table = read_table(path)
     if not table.n_rows:
         raise InputError(where(table.path) + "the file has a header but no rows")
@@ -187,8 +200,10 @@ def _read_file(path, item_map, *, scale, labels, term, phase, options):
         keys, items, scores, lines = _pivot_long(table, keys, item_map, scale, labels)
     else:
         items = [item for item in item_map.items if item in layout.items]
-        scores, used = convert_columns(table, [layout.items[i] for i in items], scale=scale,
-                                       labels=labels)
+        columns = [layout.items[i] for i in items]
+        scores, used = integer_answers(table, columns, scale=scale), None
+        if scores is None:
+            scores, used = convert_columns(table, columns, scale=scale, labels=labels)
         lines = table.lines
         if used:
             layout.notes.append(f"{table.path}: text answers read on the {used} scale "
@@ -402,7 +417,8 @@ def survey_from_arrays(student, term, phase, items, scores, item_map, *, phases=
     items : list of str
         Item names, the columns of ``scores``; all must be in ``item_map``.
     scores : array_like of float, shape (rows, items)
-        Answers, ``nan`` where missing.
+        Answers, ``nan`` where missing; a ``uint8`` array is kept as the integer
+        :attr:`Survey.answers` (none missing).
     item_map : ItemMap or dict
         Item → goal map, or a ``{goal: [items]}`` dict.
     phases : sequence of str, optional
@@ -437,7 +453,8 @@ def survey_from_arrays(student, term, phase, items, scores, item_map, *, phases=
     if not isinstance(item_map, ItemMap):
         item_map = ItemMap(dict(item_map))
     student, term, phase = (np.asarray(a, dtype=str) for a in (student, term, phase))
-    scores = np.asarray(scores, dtype=float)
+    answers = scores if isinstance(scores, np.ndarray) and scores.dtype == np.uint8 else None
+    scores = None if answers is not None else np.asarray(scores, dtype=float)
     notes = []
     missing = [item for item in item_map.items if item not in items]
     if missing:
@@ -466,7 +483,7 @@ def survey_from_arrays(student, term, phase, items, scores, item_map, *, phases=
         firsts = np.unique(codes["term"], return_index=True)[1]
         terms = [str(term[i]) for i in firsts]
     return Survey(student, term, phase, list(items), scores, item_map, ordered, terms, path,
-                  tuple(float(v) for v in scale), notes, codes=codes)
+                  tuple(float(v) for v in scale), notes, codes=codes, answers=answers)
 
 
 def _codes(values, names):
