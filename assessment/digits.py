@@ -159,15 +159,22 @@ def scan_digits(data, start, ncols, delimiter, first_line):
     keys = _windows(buf, begins, width)
     _blank_past(keys, key_length)
     at_delimiter = keys == delimiter
-    if (at_delimiter.sum(1) != p - 1).any():
+    # row-major positions of the delimiters: p - 1 in every row if there are n (p - 1) in
+    # all and the first and last of each consecutive p - 1 are in the same row, that row
+    # (checked on the positions, not by a sum along rows, slow on a few bytes a row)
+    row, column = np.divmod(np.flatnonzero(at_delimiter), max(width, 1))
+    if row.size != ends.size * (p - 1):
         return None
+    if p > 1:
+        row = row.reshape(-1, p - 1)
+        number = np.arange(ends.size)
+        if (row[:, 0] != number).any() or (row[:, -1] != number).any():
+            return None
     if _padded_edge(keys, at_delimiter, key_length):
         return None
     bounds = np.empty((ends.size, p + 1), dtype=np.int64)
     bounds[:, 0], bounds[:, -1] = 0, key_length
-    # row-major positions of the delimiters, p - 1 per row: their columns in row order
-    if p > 1:
-        bounds[:, 1:-1] = (np.flatnonzero(at_delimiter) % width).reshape(-1, p - 1)
+    bounds[:, 1:-1] = column.reshape(ends.size, p - 1)     # their columns, in row order
     columns = [_cells(buf, begins, bounds, j) for j in range(p)]
     columns += [answers[:, j].view("S1") for j in range(q)]
     lines = first_line + np.arange(ends.size, dtype=np.int64)

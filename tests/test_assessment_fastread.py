@@ -175,3 +175,54 @@ def test_whole_analysis_is_the_same_by_both_paths(tmp_path, monkeypatch):
     monkeypatch.setattr(table_module, "scan_digits", lambda *args: None)   # careful only
     assert read_table(survey).digits is None
     assert to_json_dict(analyze(load_survey(survey, items))) == quick
+
+
+
+def _big_survey(tmp_path, rows, bad):
+    """A survey of ``rows`` data rows in the fast layout, written with numpy (more than the
+    careful reader's 16 MB block when ``rows`` is 800,000), with cell ``bad[2]`` in column
+    ``bad[1]`` of data row ``bad[0]``."""
+    rng = np.random.default_rng(5)
+    body = np.full((rows, 9), ord(","), np.uint8)          # ",d,d,d,d\n"
+    body[:, 1::2] = rng.integers(1, 6, (rows, 4)) + ord("0")
+    body[:, -1] = ord("\n")
+    keys = np.char.add(np.char.add("s", (np.arange(rows) // 2).astype(str)),
+                       np.where(np.arange(rows) % 2, ",F08,post", ",F08,pre"))
+    lines = [k.encode() + b.tobytes() for k, b in zip(keys.tolist(), body)]
+    row, column, cell = bad
+    cells = lines[row].split(b",")
+    cells[column] = cell.encode() + (b"\n" if column == len(cells) - 1 else b"")
+    lines[row] = b",".join(cells)
+    survey, items = tmp_path / "big.csv", tmp_path / "items.csv"
+    survey.write_bytes(b"student_id,term,phase,Q1,Q2,Q3,Q4\n" + b"".join(lines))
+    items.write_text(ITEMS)
+    return survey, items
+
+
+@pytest.mark.parametrize("cell, message", [
+    ("7", r"big\.csv, row 790002, column Q3: score '7' is outside the scale \[1, 5\]"),
+    ("x", r"big\.csv, row 790002, column Q3: answer 'x' is not a number"),
+    ("0", r"big\.csv, row 790002, column Q3: score '0' is outside the scale \[1, 5\]"),
+])
+def test_bad_cell_deep_in_a_big_file_is_named(tmp_path, cell, message):
+    # data row 790,000 is file line 790,002, past the first 16 MB; column 6 is Q3. '7' and
+    # '0' are digits: the fast reader takes the file, the conversion names the cell; 'x'
+    # leaves the fast layout (the answers' min/max check), and the careful reader names it
+    survey, items = _big_survey(tmp_path, 800_000, (790_000, 5, cell))
+    assert survey.stat().st_size > 1 << 24
+    assert (read_table(survey).digits is not None) == (cell != "x")
+    with pytest.raises(InputError, match=message):
+        load_survey(survey, items)
+
+
+def test_rows_trading_a_key_delimiter_leave_the_fast_path(tmp_path):
+    # one row with a key cell too many and the next with one too few: the file has as many
+    # delimiters as the fast layout's n (p - 1), but not p - 1 in each row
+    survey, items = _survey(tmp_path)
+    lines = survey.read_text().splitlines()
+    lines[40] = lines[40].replace(",F08,", ",F,08,", 1)
+    lines[41] = lines[41].replace(",F08,", "F08,", 1)
+    survey.write_text("\n".join(lines) + "\n")
+    assert assert_same(survey) is False
+    with pytest.raises(InputError, match=r"survey\.csv, row 41: 8 cells but the header has 7"):
+        read_table(survey)
