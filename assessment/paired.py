@@ -100,32 +100,58 @@ def _groups(survey):
     return group, keys // max(n_ids, 1)
 
 
-def _row_goal_means(scores, goal_columns):
-    """Each row's mean over each goal's items, shape (rows, goals); ``nan`` if one is missing.
+_EXACT = 2 ** 24
+"""Integers up to this are exact in float32, and so is every partial sum of them below it."""
 
-    Integer answers (``uint8``): the sums column by column in ``uint16``, a pass of two bytes
-    a row per item, then one division each; the same floats as a float sum, whose partial
-    sums of small integers are exact. Float scores: one ``np.add.reduceat`` over the item
-    columns (put goal by goal first if a goal's items are not adjacent); no BLAS call, whose
-    threads only add overhead on a tall, narrow array.
+
+def _float32_rows(X, bound):
+    """Consecutive row chunks of an integer matrix as float32, one reused buffer.
+
+    A chunk has at most 8192 rows (a buffer that stays in cache) and so few that a column
+    sum of values up to ``bound`` stays below :data:`_EXACT`: a float32 BLAS product over a
+    chunk is then the exact integer, in whatever order it adds (8192 rows of one-digit
+    squares, 81 each, sum to 663,552).
+
+    Yields
+    ------
+    tuple
+        ``(first row, chunk)``; the chunk is overwritten by the next one.
     """
+    rows = max(1, min(8192, _EXACT // max(int(bound), 1)))
+    buffer = np.empty((min(rows, X.shape[0]), X.shape[1]), dtype=np.float32)
+    for a in range(0, X.shape[0], rows):
+        chunk = buffer[:min(rows, X.shape[0] - a)]
+        chunk[...] = X[a:a + rows]
+        yield a, chunk
+
+
+def _row_goal_means(scores, goal_columns):
+    """Each row's mean over each goal's items, shape (goals, rows); ``nan`` if one is missing.
+
+    Integer answers (``uint8``): the sums of all goals at once, a float32 product of each
+    chunk of rows with the 0/1 matrix item → goal (exact, :func:`_float32_rows`), then a
+    division each: the same floats as a float sum, whose partial sums of small integers are
+    exact too. Float scores (``nan`` would spread through a product): one
+    ``np.add.reduceat`` over the item columns (put goal by goal first if a goal's items are
+    not adjacent).
+    """
+    sizes = np.array([[len(cols)] for cols in goal_columns])
     if scores.dtype == np.uint8:
-        means = np.empty((scores.shape[0], len(goal_columns)))
+        weights = np.zeros((scores.shape[1], len(goal_columns)), dtype=np.float32)
         for g, cols in enumerate(goal_columns):
-            total = scores[:, cols[0]].astype(np.uint16)
-            for c in cols[1:]:
-                total += scores[:, c]
-            np.divide(total, len(cols), out=means[:, g])
+            weights[cols, g] = 1.0
+        means = np.empty((len(goal_columns), scores.shape[0]))
+        for a, chunk in _float32_rows(scores, 1):
+            np.divide((chunk @ weights).T, sizes, out=means[:, a:a + chunk.shape[0]])
         return means
     flat = [c for cols in goal_columns for c in cols]
     if flat != list(range(flat[0], flat[0] + len(flat))):
         scores = scores[:, flat]
         flat = list(range(len(flat)))
-    sizes = np.array([len(cols) for cols in goal_columns])
-    starts = flat[0] + np.concatenate([[0], np.cumsum(sizes)[:-1]])
+    starts = flat[0] + np.concatenate([[0], np.cumsum(sizes[:, 0])[:-1]])
     view = scores[:, flat[0]:flat[-1] + 1]
-    means = np.add.reduceat(view, starts - flat[0], axis=1)
-    means /= sizes                                  # in place: no second (rows, goals) array
+    means = np.add.reduceat(view, starts - flat[0], axis=1).T
+    means /= sizes                                  # in place: no second (goals, rows) array
     return means
 
 
@@ -176,8 +202,8 @@ def column_sums(X):
     Parameters
     ----------
     X : numpy.ndarray, shape (rows, columns)
-        Float scores, or ``uint8`` answers (summed in ``int64``: exact, the same floats as a
-        float sum of the same small integers).
+        Float scores, or ``uint8`` answers (summed exactly: the same floats as a float sum
+        of the same small integers).
 
     Returns
     -------
@@ -185,8 +211,18 @@ def column_sums(X):
         ``(sum, sum of squares)`` per column, ``nan`` where a column holds one.
     """
     if X.dtype == np.uint8:
-        return (X.sum(0, dtype=np.int64).astype(float),
-                np.einsum("ij,ij->j", X, X, dtype=np.int64).astype(float))
+        # float32 products with a vector of ones, a chunk of rows at a time: exact (see
+        # _float32_rows), several times faster than integer reductions
+        total, squares = np.zeros(X.shape[1]), np.zeros(X.shape[1])
+        top = int(X.max(initial=0))
+        ones = None
+        for _, chunk in _float32_rows(X, top * top):
+            if ones is None or ones.size != chunk.shape[0]:
+                ones = np.ones(chunk.shape[0], dtype=np.float32)
+            total += ones @ chunk
+            np.square(chunk, out=chunk)
+            squares += ones @ chunk
+        return total, squares
     return X.sum(0), np.einsum("ij,ij->j", X, X)
 
 
@@ -250,10 +286,11 @@ def goal_scores(survey, *, pooled=True, keep_items=False, item_sums=True):
     -----
     Vectorised: rows are numbered by term × student without sorting (direct addressing, or
     one ``np.unique`` when the ids are too sparse), goal scores of every row come from one
-    ``np.add.reduceat``, rows are put in term × phase blocks by a radix sort of the small
-    block label, and the item sums per block are taken once for all items, on a view when the
-    block's rows are evenly spaced (a file sorted by term and student). ``tests/test_assessment_paired.py``
-    compares the result with a per-student loop.
+    pass over the answers (:func:`_row_goal_means`; exact float32 products for integer
+    answers), rows are put in term × phase blocks by a radix sort of the small block label,
+    and the item sums per block are taken once for all items, on a view when the block's
+    rows are evenly spaced (a file sorted by term and student).
+    ``tests/test_assessment_paired.py`` compares the result with a per-student loop.
 
     Examples
     --------
@@ -288,25 +325,27 @@ def goal_scores(survey, *, pooled=True, keep_items=False, item_sums=True):
     out = []
     for t, term in enumerate(survey.terms):
         g0, n = int(term_bounds[t]), int(term_bounds[t + 1] - term_bounds[t])
-        cube = np.full((n, k, len(goals)), np.nan)
-        present = np.zeros((n, k), dtype=bool)
+        # goal x phase x student: a goal's (n, k) values are cube[g].T, Fortran-ordered
+        # without a copy, and each phase's scores of a goal are contiguous
+        cube = np.full((len(goals), k, n), np.nan)
+        present = np.zeros((k, n), dtype=bool)
         ids = np.empty(n, dtype=survey.student.dtype)
         blocks = []
         for j in range(k):
             b = t * k + j
             rows = order[block_bounds[b]:block_bounds[b + 1]]
             loc = group[rows] - g0
-            present[loc, j] = True
-            cube[loc, j] = means[rows]
+            present[j, loc] = True
+            cube[:, j, loc] = means[:, rows]
             ids[loc] = survey.student[rows]
             blocks.append((as_slice(rows), loc))
-        complete = present.all(1)
+        complete = present.all(0)
         for g, (goal, span) in enumerate(zip(goals, spans)):
-            answered_each = ~np.isnan(cube[:, :, g])
-            answered = answered_each.all(1)
+            answered_each = ~np.isnan(cube[g])
+            answered = answered_each.all(0)
             keep = complete & answered
             every = bool(keep.all())
-            values = cube[:, :, g] if every else cube[keep, :, g]
+            values = cube[g].T if every else cube[g][:, keep].T
             sums, squares, items = [], [], []
             for b, (rows, loc) in enumerate(blocks if item_sums or keep_items else []):
                 # rows of X in the order of ``loc``: the sums do not care (gathered only
@@ -333,7 +372,7 @@ def goal_scores(survey, *, pooled=True, keep_items=False, item_sums=True):
                 np.stack(items, 1) if keep_items else None, ids[keep] if not every else ids,
                 int((~complete).sum()), int((complete & ~answered).sum()),
                 (np.array(sums), np.array(squares)) if item_sums else None,
-                [] if every else _reasons(ids, present, answered_each, complete,
+                [] if every else _reasons(ids, present.T, answered_each.T, complete,
                                           survey.phases, goal)))
     if pooled and n_terms > 1:
         out.extend(_pool(out, goals, survey.phases))
@@ -347,7 +386,8 @@ def _pool(per_term, goals, phases):
         parts = [g for g in per_term if g.goal == goal]
         items = (np.concatenate([g.items for g in parts])
                  if all(g.items is not None for g in parts) else None)
-        values = np.asfortranarray(np.concatenate([g.values for g in parts]))
+        # stacked as (k, n) rows, so that the (n, k) result is Fortran-ordered: one copy
+        values = np.concatenate([g.values.T for g in parts], axis=1).T
         # goals that kept every student of each term share the terms' id arrays: stack once
         key = tuple(id(g.students) for g in parts)
         if key not in stacked:
