@@ -14,6 +14,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from . import stats
+from .counted import paired_statistics
 from .gains import normalised_gains
 from .intervals import d_av_interval, d_z_interval, feldt_interval
 from .items import item_table
@@ -132,15 +133,17 @@ def _one(g, scale_min, scale_max):
         return row, notes
     Y = g.values
     pre, post = Y[:, 0], Y[:, -1]
-    desc = stats.describe(Y)
-    anova = stats.rm_anova(Y)
-    t = stats.paired_t(pre, post)
-    w = stats.wilcoxon(pre, post)
+    if g.pairs is not None:     # two phases of integer sums: once over the distinct pairs
+        desc, anova, t, w, effects, gains = paired_statistics(g.pairs, low=scale_min,
+                                                              high=scale_max)
+    else:
+        desc, anova = stats.describe(Y), stats.rm_anova(Y)
+        t, w = stats.paired_t(pre, post), stats.wilcoxon(pre, post)
+        effects = stats.effect_sizes(pre, post)
+        gains = normalised_gains(pre, post, low=scale_min, high=scale_max)
     alphas = {phase: _alpha(g, j) for j, phase in enumerate(g.phases)}
-    effects = stats.effect_sizes(pre, post)
     n, m = row["n"], g.item_sums[0].shape[1] if g.item_sums is not None else g.items.shape[2]
     d_z_ci = d_z_interval(effects["d_z"], n)
-    gains = normalised_gains(pre, post, low=scale_min, high=scale_max)
     row.update({
         "means": desc["mean"], "sds": desc["sd"],
         "pre_mean": desc["mean"][0], "pre_sd": desc["sd"][0],

@@ -29,7 +29,7 @@ import numpy as np
 
 from .errors import InputError
 
-__all__ = ["normalised_gains"]
+__all__ = ["normalised_gains", "gain_sums", "gains_from"]
 
 
 def normalised_gains(pre, post, *, low=1.0, high=5.0):
@@ -80,19 +80,66 @@ def normalised_gains(pre, post, *, low=1.0, high=5.0):
     if x.size and (min(np.fmin.reduce(x), np.fmin.reduce(y)) < low
                    or max(np.fmax.reduce(x), np.fmax.reduce(y)) > high):
         raise InputError(f"scores must be within [{low:g}, {high:g}]")
-    mean_x, mean_y = x.mean(), y.mean()
-    g_hake = (mean_y - mean_x) / (high - mean_x) if mean_x < high else np.nan
+    return gains_from(x.size, x.mean(), y.mean(), *gain_sums(x, y, low=low, high=high),
+                      high=high)
+
+
+def gain_sums(x, y, *, low, high, weights=None):
+    """The students' sums behind :func:`normalised_gains`, each student counted once or
+    ``weights`` times.
+
+    Parameters
+    ----------
+    x, y : numpy.ndarray of float, shape (n,)
+        Pre and post scores ``[points]`` (validated by the caller).
+    low, high : float
+        Lowest and highest possible score ``[points]``.
+    weights : numpy.ndarray of float, shape (n,), optional
+        How many students have each pair ``(x, y)`` (default: one each).
+
+    Returns
+    -------
+    tuple
+        Students at the maximum in pre, the sum of their ``g_i`` over the others, the sum of
+        the ``c_i``, and the students with the same extreme score on both tests.
+    """
     diff, room = y - x, high - x
     at_max = room == 0
-    n_at_max = int(np.count_nonzero(at_max))
     # sums over every student, the excluded ones adding 0, instead of boolean-indexed copies
     with np.errstate(divide="ignore", invalid="ignore"):
         g = diff / room                  # each student's g; also c where the score went up
-        g_sum = np.where(at_max, 0.0, g).sum()
+        g_terms = np.where(at_max, 0.0, g)
         # up: room > 0 and down: x > low follow; an unchanged student (0) includes the dropped
-        c_sum = np.where(diff > 0, g, np.where(diff < 0, diff / (x - low), 0.0)).sum()
-    n_dropped = int(np.count_nonzero((diff == 0) & (at_max | (x == low))))
-    n_g, n_c = x.size - n_at_max, x.size - n_dropped
+        c_terms = np.where(diff > 0, g, np.where(diff < 0, diff / (x - low), 0.0))
+    dropped = (diff == 0) & (at_max | (x == low))
+    if weights is None:
+        return (int(np.count_nonzero(at_max)), g_terms.sum(), c_terms.sum(),
+                int(np.count_nonzero(dropped)))
+    return (int(weights[at_max].sum()), weights @ g_terms, weights @ c_terms,
+            int(weights[dropped].sum()))
+
+
+def gains_from(n, mean_x, mean_y, n_at_max, g_sum, c_sum, n_dropped, *, high):
+    """:func:`normalised_gains` from the class means and :func:`gain_sums`.
+
+    Parameters
+    ----------
+    n : int
+        Students.
+    mean_x, mean_y : float
+        Mean pre and post score ``[points]``.
+    n_at_max, g_sum, c_sum, n_dropped
+        As :func:`gain_sums` returns them.
+    high : float
+        Highest possible score ``[points]``.
+
+    Returns
+    -------
+    dict
+        As :func:`normalised_gains`.
+    """
+    g_hake = (mean_y - mean_x) / (high - mean_x) if mean_x < high else np.nan
+    n_g, n_c = n - n_at_max, n - n_dropped
     return {"g_hake": float(g_hake),
             "g_mean": float(g_sum / n_g) if n_g else float("nan"),
             "n_g": n_g, "n_at_max": n_at_max,

@@ -11,6 +11,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .counted import PairCounts, pair_counts
+
 __all__ = ["GoalScores", "goal_scores", "POOLED", "as_slice", "block_totals", "answer_matrix",
            "column_sums"]
 
@@ -51,6 +53,10 @@ class GoalScores:
         exclusions are the terms').
     pooled : bool, optional
         These are all terms stacked (default False).
+    pairs : PairCounts, optional
+        The counts of each (first, last phase) pair of scores, when the scores are integer
+        answer sums over the goal's items and there are two phases
+        (:mod:`assessment.counted`), else ``None``.
     """
 
     term: str
@@ -64,6 +70,7 @@ class GoalScores:
     item_sums: tuple = None
     excluded: list = None
     pooled: bool = False
+    pairs: PairCounts = None
 
 
 def _reasons(ids, present, answered, complete, phases, goal):
@@ -125,34 +132,32 @@ def _float32_rows(X, bound):
         yield a, chunk
 
 
-def _row_goal_means(scores, goal_columns):
-    """Each row's mean over each goal's items, shape (goals, rows); ``nan`` if one is missing.
+def _row_goal_sums(scores, goal_columns):
+    """Each row's sum over each goal's items, shape (goals, rows); ``nan`` if one is missing.
 
-    Integer answers (``uint8``): the sums of all goals at once, a float32 product of each
-    chunk of rows with the 0/1 matrix item → goal (exact, :func:`_float32_rows`), then a
-    division each: the same floats as a float sum, whose partial sums of small integers are
-    exact too. Float scores (``nan`` would spread through a product): one
-    ``np.add.reduceat`` over the item columns (put goal by goal first if a goal's items are
-    not adjacent).
+    Integer answers (``uint8``): float32 sums of all goals at once, the product of each chunk
+    of rows with the 0/1 matrix item → goal (exact, :func:`_float32_rows`; half the memory of
+    float64). Float scores (``nan`` would spread through a product): one ``np.add.reduceat``
+    over the item columns (put goal by goal first if a goal's items are not adjacent).
+    Divided by the goal's number of items, either gives the goal scores: the same floats, as
+    a float sum of small integers is exact too.
     """
-    sizes = np.array([[len(cols)] for cols in goal_columns])
     if scores.dtype == np.uint8:
         weights = np.zeros((scores.shape[1], len(goal_columns)), dtype=np.float32)
         for g, cols in enumerate(goal_columns):
             weights[cols, g] = 1.0
-        means = np.empty((len(goal_columns), scores.shape[0]))
+        sums = np.empty((len(goal_columns), scores.shape[0]), dtype=np.float32)
         for a, chunk in _float32_rows(scores, 1):
-            np.divide((chunk @ weights).T, sizes, out=means[:, a:a + chunk.shape[0]])
-        return means
+            np.matmul(chunk, weights, out=sums[:, a:a + chunk.shape[0]].T)
+        return sums
     flat = [c for cols in goal_columns for c in cols]
     if flat != list(range(flat[0], flat[0] + len(flat))):
         scores = scores[:, flat]
         flat = list(range(len(flat)))
-    starts = flat[0] + np.concatenate([[0], np.cumsum(sizes[:, 0])[:-1]])
+    sizes = [len(cols) for cols in goal_columns]
+    starts = flat[0] + np.concatenate([[0], np.cumsum(sizes)[:-1]])
     view = scores[:, flat[0]:flat[-1] + 1]
-    means = np.add.reduceat(view, starts - flat[0], axis=1).T
-    means /= sizes                                  # in place: no second (goals, rows) array
-    return means
+    return np.add.reduceat(view, starts - flat[0], axis=1).T
 
 
 def block_totals(survey, rows, block):
@@ -286,7 +291,7 @@ def goal_scores(survey, *, pooled=True, keep_items=False, item_sums=True):
     -----
     Vectorised: rows are numbered by term × student without sorting (direct addressing, or
     one ``np.unique`` when the ids are too sparse), goal scores of every row come from one
-    pass over the answers (:func:`_row_goal_means`; exact float32 products for integer
+    pass over the answers (:func:`_row_goal_sums`; exact float32 products for integer
     answers), rows are put in term × phase blocks by a radix sort of the small block label,
     and the item sums per block are taken once for all items, on a view when the block's
     rows are evenly spaced (a file sorted by term and student).
@@ -316,18 +321,20 @@ def goal_scores(survey, *, pooled=True, keep_items=False, item_sums=True):
     k, n_terms = len(survey.phases), len(survey.terms)
     scores = answer_matrix(survey)
     group, group_term = _groups(survey)
-    means = _row_goal_means(scores, list(goals.values()))
+    row_sums = _row_goal_sums(scores, list(goals.values()))
     label = (survey.codes["term"] * k + survey.codes["phase"]).astype(
         np.int16 if n_terms * k < 2**15 else np.int64)
     order = np.argsort(label, kind="stable")              # radix sort for small ints
     block_bounds = np.concatenate([[0], np.cumsum(np.bincount(label, minlength=n_terms * k))])
     term_bounds = np.searchsorted(group_term, np.arange(n_terms + 1))
+    # integer answers, two phases: the statistics from the counts of each pair of scores
+    levels = (int(scores.max(initial=0)) if scores.dtype == np.uint8 and k == 2 else None)
     out = []
     for t, term in enumerate(survey.terms):
         g0, n = int(term_bounds[t]), int(term_bounds[t + 1] - term_bounds[t])
-        # goal x phase x student: a goal's (n, k) values are cube[g].T, Fortran-ordered
-        # without a copy, and each phase's scores of a goal are contiguous
-        cube = np.full((len(goals), k, n), np.nan)
+        # goal x phase x student sums: a goal's (n, k) values are cube[g].T / m,
+        # Fortran-ordered, and each phase's scores of a goal are contiguous
+        cube = np.full((len(goals), k, n), np.nan, dtype=row_sums.dtype)
         present = np.zeros((k, n), dtype=bool)
         ids = np.empty(n, dtype=survey.student.dtype)
         blocks = []
@@ -336,7 +343,7 @@ def goal_scores(survey, *, pooled=True, keep_items=False, item_sums=True):
             rows = order[block_bounds[b]:block_bounds[b + 1]]
             loc = group[rows] - g0
             present[j, loc] = True
-            cube[:, j, loc] = means[:, rows]
+            cube[:, j, loc] = row_sums[:, rows]
             ids[loc] = survey.student[rows]
             blocks.append((as_slice(rows), loc))
         complete = present.all(0)
@@ -345,7 +352,9 @@ def goal_scores(survey, *, pooled=True, keep_items=False, item_sums=True):
             answered = answered_each.all(0)
             keep = complete & answered
             every = bool(keep.all())
-            values = cube[g].T if every else cube[g][:, keep].T
+            m = len(goals[goal])
+            answer_sums = cube[g] if every else cube[g][:, keep]
+            values = np.divide(answer_sums.T, m, dtype=float)         # float64, as s / m
             sums, squares, items = [], [], []
             for b, (rows, loc) in enumerate(blocks if item_sums or keep_items else []):
                 # rows of X in the order of ``loc``: the sums do not care (gathered only
@@ -373,7 +382,9 @@ def goal_scores(survey, *, pooled=True, keep_items=False, item_sums=True):
                 int((~complete).sum()), int((complete & ~answered).sum()),
                 (np.array(sums), np.array(squares)) if item_sums else None,
                 [] if every else _reasons(ids, present.T, answered_each.T, complete,
-                                          survey.phases, goal)))
+                                          survey.phases, goal),
+                pairs=None if levels is None else pair_counts(answer_sums, m,
+                                                                  m * levels + 1)))
     if pooled and n_terms > 1:
         out.extend(_pool(out, goals, survey.phases))
     return out
@@ -396,5 +407,7 @@ def _pool(per_term, goals, phases):
             POOLED, goal, list(phases), values, items, stacked[key],
             sum(g.n_incomplete for g in parts), sum(g.n_missing for g in parts),
             (sum(g.item_sums[0] for g in parts), sum(g.item_sums[1] for g in parts))
-            if all(g.item_sums is not None for g in parts) else None, [], True))
+            if all(g.item_sums is not None for g in parts) else None, [], True,
+            PairCounts(parts[0].pairs.m, sum(g.pairs.counts for g in parts)) if all(
+                g.pairs is not None for g in parts) else None))
     return pooled

@@ -43,7 +43,8 @@ from .errors import InputError
 
 __all__ = ["describe", "rm_anova", "sphericity", "paired_t", "effect_sizes", "wilcoxon",
            "holm", "pairwise_t", "cronbach_alpha", "cronbach_alpha_from_sums", "improvement",
-           "hedges_j", "DEGENERATE_RTOL", "EXACT_WILCOXON_MAX"]
+           "hedges_j", "DEGENERATE_RTOL", "EXACT_WILCOXON_MAX", "rm_anova_two_from",
+           "paired_t_from", "effect_sizes_from", "wilcoxon_normal", "signed_rank_sums"]
 
 DEGENERATE_RTOL = (64 * np.finfo(float).eps) ** 2
 """A sum of squares of *n k* residuals at most this × *n k* · max|y|² counts as exactly zero
@@ -213,9 +214,29 @@ def _rm_anova_two(Y):
     d = Y[..., 1] - Y[..., 0]
     mean = d.mean(-1)
     ss_diff = np.square(d - mean[..., None]).sum(-1)
+    return rm_anova_two_from(n, mean, ss_diff, np.abs(Y).max((-2, -1)))
+
+
+def rm_anova_two_from(n, mean, ss_diff, ymax):
+    """:func:`rm_anova` of two phases from the mean and the sum of squares of the differences.
+
+    Parameters
+    ----------
+    n : int
+        Students.
+    mean, ss_diff : float or numpy.ndarray
+        Mean of post − pre ``[points]`` and its sum of squares about it ``[points²]``.
+    ymax : float or numpy.ndarray
+        Largest absolute score ``[points]`` (the scale of "zero", see the module notes).
+
+    Returns
+    -------
+    dict
+        As :func:`rm_anova`.
+    """
     # SS_A = n mean^2 / 2 and SS_E = ss_diff / 2 for two phases
     F = _ratio(n * mean**2, ss_diff / (n - 1), n * mean**2 / 2, ss_diff / 2,
-               _tiny(n, 2, np.abs(Y).max((-2, -1))))
+               _tiny(n, 2, ymax))
     ones = _scalar(np.ones_like(np.asarray(F, dtype=float)))
     p = _scalar(f_sf(1, n - 1, F))
     return {"F": _scalar(F), "df1": 1, "df2": n - 1, "p": p, "eps_gg": ones, "p_gg": p,
@@ -348,9 +369,32 @@ def paired_t(pre, post, *, confidence=0.95):
     d = y - x
     n = d.size
     mean, sd = d.mean(), d.std(ddof=1)
+    return paired_t_from(n, mean, sd, np.square(d - mean).sum(), _abs_max(x, y),
+                         confidence=confidence)
+
+
+def paired_t_from(n, mean, sd, ss_d, ymax, *, confidence=0.95):
+    """:func:`paired_t` from the moments of the differences.
+
+    Parameters
+    ----------
+    n : int
+        Pairs.
+    mean, sd, ss_d : float
+        Mean, SD (ddof 1) ``[points]`` and sum of squares about the mean ``[points²]`` of
+        post − pre.
+    ymax : float
+        Largest absolute score ``[points]``.
+    confidence : float, optional
+        Level of the interval; default 0.95.
+
+    Returns
+    -------
+    dict
+        As :func:`paired_t`.
+    """
     se = sd / np.sqrt(n)
-    ss_d = np.square(d - mean).sum()
-    tiny = _tiny(n, 2, _abs_max(x, y))
+    tiny = _tiny(n, 2, ymax)
     t = float(_ratio(mean, se, n * mean**2 / 2, ss_d / 2, tiny))
     half = t_ppf(n - 1, 0.5 + confidence / 2) * se
     return {"n": n, "mean_diff": float(mean), "sd_diff": float(sd), "t": t, "df": n - 1,
@@ -402,16 +446,37 @@ def effect_sizes(pre, post):
     {'d_z': 0.9934, 'd_av': 1.4049, 'g_av': 1.2216, 'd_av_lakens': 1.4093, 'sd_av': 0.8898}
     """
     x, y = _pair(pre, post)
-    n = x.size
     d = y - x
-    tiny = _tiny(n, 2, _abs_max(x, y))
     mean = d.mean()
+    mean_x, mean_y = x.mean(), y.mean()
+    return effect_sizes_from(x.size, mean, np.square(d - mean).sum(), mean_x, mean_y,
+                             np.square(x - mean_x).sum(), np.square(y - mean_y).sum(),
+                             _abs_max(x, y))
+
+
+def effect_sizes_from(n, mean, ss_d, mean_x, mean_y, ss_pre, ss_post, ymax):
+    """:func:`effect_sizes` from the moments of the scores and of their differences.
+
+    Parameters
+    ----------
+    n : int
+        Pairs.
+    mean, ss_d : float
+        Mean ``[points]`` and sum of squares about it ``[points²]`` of post − pre.
+    mean_x, mean_y, ss_pre, ss_post : float
+        The same of pre and of post.
+    ymax : float
+        Largest absolute score ``[points]``.
+
+    Returns
+    -------
+    dict
+        As :func:`effect_sizes`.
+    """
+    tiny = _tiny(n, 2, ymax)
     ss_num = n * mean**2 / 2
-    ss_d = np.square(d - mean).sum()
     # sqrt(ss_d / (n - 1)) is d.std(ddof=1), the same operations, without a second pass
     d_z = float(_ratio(mean, np.sqrt(ss_d / (n - 1)), ss_num, ss_d / 2, tiny))
-    mean_x, mean_y = x.mean(), y.mean()
-    ss_pre, ss_post = np.square(x - mean_x).sum(), np.square(y - mean_y).sum()
     sd_av = np.sqrt((ss_pre + ss_post) / (2 * (n - 1)))
     d_av = float(_ratio(mean_y - mean_x, sd_av, ss_num, ss_pre + ss_post, tiny))
     sd_mean = (np.sqrt(ss_pre) + np.sqrt(ss_post)) / (2 * np.sqrt(n - 1))
@@ -508,11 +573,28 @@ def _signed_rank_sums(d):
     up, down = np.sort(d[d > 0]), np.sort(-d[d < 0])
     distinct = np.union1d(*(a[np.concatenate([[True], a[1:] != a[:-1]])] if a.size else a
                             for a in (up, down)))
-    counts = [np.searchsorted(a, distinct, "right") - np.searchsorted(a, distinct, "left")
-              for a in (up, down)]
-    tie_counts = counts[0] + counts[1]
+    return signed_rank_sums(*(np.searchsorted(a, distinct, "right")
+                              - np.searchsorted(a, distinct, "left") for a in (up, down)))
+
+
+def signed_rank_sums(up, down):
+    """T+ and T− from the counts of each distinct absolute difference, and the ties.
+
+    Parameters
+    ----------
+    up, down : numpy.ndarray of int
+        How many positive and how many negative differences have each distinct absolute
+        value, the values in increasing order.
+
+    Returns
+    -------
+    tuple
+        T+, T− (ranks of the absolute differences, ties averaged; exact, as ranks are
+        multiples of 1/2) and the size of each group of ties.
+    """
+    tie_counts = up + down
     average = np.cumsum(tie_counts) - (tie_counts - 1) / 2.0
-    return (counts[0] * average).sum(), (counts[1] * average).sum(), tie_counts
+    return (up * average).sum(), (down * average).sum(), tie_counts
 
 
 def wilcoxon(pre, post):
@@ -578,13 +660,30 @@ def wilcoxon(pre, post):
         p = min(1.0, 2 * _exact_wilcoxon_cdf(W, ranks))
         method = "exact"
     else:
-        t_plus, t_minus, tie_counts = _signed_rank_sums(nonzero)
-        W = float(min(t_plus, t_minus))
-        var = m * (m + 1) * (2 * m + 1) / 24 - (tie_counts**3 - tie_counts).sum() / 48
-        z = (t_plus - m * (m + 1) / 4) / np.sqrt(var)
-        p = float(2 * ndtr(-abs(z)))
+        W, p = wilcoxon_normal(*_signed_rank_sums(nonzero))
         method = "normal"
     return {"W": W, "p": float(p), **out, "method": method}
+
+
+def wilcoxon_normal(t_plus, t_minus, tie_counts):
+    """:func:`wilcoxon`'s normal approximation from the signed rank sums.
+
+    Parameters
+    ----------
+    t_plus, t_minus : float
+        Sums of the ranks of the positive and of the negative differences.
+    tie_counts : numpy.ndarray of int
+        Size of each group of tied absolute differences (their sum is m).
+
+    Returns
+    -------
+    tuple of float
+        ``W`` = min(T+, T−) and the two-sided ``p``.
+    """
+    m = int(tie_counts.sum())
+    var = m * (m + 1) * (2 * m + 1) / 24 - (tie_counts**3 - tie_counts).sum() / 48
+    z = (t_plus - m * (m + 1) / 4) / np.sqrt(var)
+    return float(min(t_plus, t_minus)), float(2 * ndtr(-abs(z)))
 
 
 def holm(p):

@@ -16,6 +16,7 @@ from assessment.answers import convert_columns
 from assessment.errors import InputError
 from assessment.survey import load_survey
 from assessment.table import read_table
+from test_assessment_counted import assert_close
 
 DATA = Path(str(files("assessment") / "data"))
 EXPORTS = Path(__file__).parent / "assessment_exports"
@@ -174,7 +175,9 @@ def test_whole_analysis_is_the_same_by_both_paths(tmp_path, monkeypatch):
     quick = to_json_dict(analyze(load_survey(survey, items)))
     monkeypatch.setattr(table_module, "scan_digits", lambda *args: None)   # careful only
     assert read_table(survey).digits is None
-    assert to_json_dict(analyze(load_survey(survey, items))) == quick
+    # the fast reader's integer answers take the pairs' counts (assessment.counted), the
+    # careful reader's float scores every student's: the same statistics to rounding
+    assert_close(to_json_dict(analyze(load_survey(survey, items))), quick)
 
 
 
