@@ -12,7 +12,6 @@ checks that both readers give the same table.
 """
 
 import numpy as np
-from numpy.lib.stride_tricks import as_strided
 
 __all__ = ["scan_digits"]
 
@@ -20,12 +19,20 @@ _NEWLINE, _ZERO = 10, 48
 _PADDING = (9, 32)              # tab and space: the careful reader strips them off cells
 
 
+def _every_window(buf, width):
+    """All ``buf.size - width + 1`` windows of ``width`` bytes of ``buf``, without a copy, as
+    one ``V{width}`` item each: numpy copies a gathered item whole, about twice as fast as a
+    row of a strided (windows, width) byte view."""
+    return np.ndarray(shape=(buf.size - width + 1,), dtype=f"V{width}", buffer=buf,
+                      strides=(1,))
+
+
 def _windows(buf, starts, width):
     """``buf[s:s + width]`` for each start, as an (n, width) array; zeros past the end.
 
-    Each line is a contiguous row of a strided view of ``buf``, so that numpy copies whole
-    rows instead of gathering every byte by index; the rows that reach past the end of
-    ``buf`` (only the last lines can) come from a padded copy of its last bytes.
+    Each line is one item of :func:`_every_window`, so that numpy copies whole lines instead
+    of gathering every byte by index; the rows that reach past the end of ``buf`` (only the
+    last lines can) come from a padded copy of its last bytes.
     """
     n = starts.size
     if width == 0 or n == 0:
@@ -33,23 +40,31 @@ def _windows(buf, starts, width):
     limit = buf.size - width                  # rows starting after it reach past the end
     cut = int(np.searchsorted(starts, limit, side="right"))   # starts increase
     if cut == n:
-        return as_strided(buf, shape=(limit + 1, width), strides=(1, 1),
-                          writeable=False)[starts]
+        return _every_window(buf, width)[starts].view(np.uint8).reshape(n, width)
     low = int(starts[cut])
     rest = np.concatenate([buf[low:], np.zeros(width, dtype=np.uint8)])
     out = np.empty((n, width), dtype=np.uint8)
     if cut:
-        out[:cut] = as_strided(buf, shape=(limit + 1, width), strides=(1, 1),
-                               writeable=False)[starts[:cut]]
-    out[cut:] = as_strided(rest, shape=(rest.size - width + 1, width), strides=(1, 1),
-                           writeable=False)[starts[cut:] - low]
+        out[:cut] = _every_window(buf, width)[starts[:cut]].view(np.uint8).reshape(cut, width)
+    out[cut:] = _every_window(rest, width)[starts[cut:] - low].view(np.uint8).reshape(
+        n - cut, width)
     return out
 
 
 def _blank_past(rows, lengths):
     """Zero the bytes of each row past its length (in place): a shorter cell of an ``S``
-    column is padded with zeros."""
-    np.multiply(rows, np.arange(rows.shape[1])[None, :] < lengths[:, None], out=rows)
+    column is padded with zeros.
+
+    The 0/1 mask of each row is gathered whole from a table of the ``width + 1`` possible
+    masks (one ``V{width}`` item each), a third of the time of a broadcast comparison whose
+    inner loop is only a row of a few bytes long.
+    """
+    n, width = rows.shape
+    if not width:
+        return
+    masks = np.tri(width + 1, width, -1, dtype=np.uint8)     # row L: ones before L
+    mask = masks.view(f"V{width}").ravel()[lengths].view(np.uint8).reshape(n, width)
+    np.multiply(rows, mask, out=rows)
 
 
 def _cells(buf, begins, bounds, j):
