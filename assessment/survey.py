@@ -25,7 +25,7 @@ from .columns import factorize, find_layout
 from .csvfile import read_csv
 from .errors import InputError, where
 from .phases import order_phases
-from .table import read_table
+from .table import decode, read_table
 
 __all__ = ["ItemMap", "Survey", "load_items", "load_survey", "survey_from_arrays",
            "KEY_COLUMNS", "DUPLICATES"]
@@ -374,7 +374,7 @@ a label of the 5-point agreement or frequency scales; give --labels FILE (column
     files = np.concatenate(files)
     lines = np.concatenate([part[3] for part in parts])
     codes, distinct = zip(*(factorize(k) for k in keys))
-    text = [np.char.decode(d, "utf-8") for d in distinct]
+    text = [decode(d) for d in distinct]
     student, term_, phase_ = (t[c] for t, c in zip(text, codes))
     keep, dropped = _resolve_duplicates(codes, files, lines, student, term_, phase_, paths,
                                         duplicates)

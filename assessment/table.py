@@ -35,7 +35,7 @@ import numpy as np
 from .digits import scan_digits
 from .errors import InputError, where
 
-__all__ = ["Table", "read_table"]
+__all__ = ["Table", "read_table", "decode"]
 
 log = logging.getLogger(__name__)
 
@@ -133,10 +133,31 @@ class Table:
         numpy.ndarray of str
             The cells.
         """
-        col = self.columns[j]
-        if col.size and col.view(np.uint8).max(initial=0) < 128:
-            return col.astype(str)          # ASCII: a plain cast, no per-cell decode
-        return np.char.decode(col, "utf-8")
+        return decode(self.columns[j])
+
+
+def decode(cells):
+    """UTF-8 byte cells (dtype ``S``) as ``str`` (dtype ``U``).
+
+    Parameters
+    ----------
+    cells : numpy.ndarray of dtype S
+        The cells.
+
+    Returns
+    -------
+    numpy.ndarray of str
+        The same cells decoded: a plain cast when every byte is ASCII (no decoder called per
+        cell), else ``np.char.decode``.
+
+    Examples
+    --------
+    >>> decode(np.array(["é".encode(), b"a"])).tolist()
+    ['é', 'a']
+    """
+    if cells.size and cells.view(np.uint8).max(initial=0) < 128:
+        return cells.astype(str)
+    return np.char.decode(cells, "utf-8")
 
 
 def _split_header(line, delimiter, path, number):
