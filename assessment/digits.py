@@ -12,7 +12,6 @@ checks that both readers give the same table.
 """
 
 import numpy as np
-from numpy.lib.stride_tricks import as_strided
 
 __all__ = ["scan_digits"]
 
@@ -20,12 +19,20 @@ _NEWLINE, _ZERO = 10, 48
 _PADDING = (9, 32)              # tab and space: the careful reader strips them off cells
 
 
+def _every_window(buf, width):
+    """All ``buf.size - width + 1`` windows of ``width`` bytes of ``buf``, without a copy, as
+    one ``V{width}`` item each: numpy copies a gathered item whole, about twice as fast as a
+    row of a strided (windows, width) byte view."""
+    return np.ndarray(shape=(buf.size - width + 1,), dtype=f"V{width}", buffer=buf,
+                      strides=(1,))
+
+
 def _windows(buf, starts, width):
     """``buf[s:s + width]`` for each start, as an (n, width) array; zeros past the end.
 
-    Each line is a contiguous row of a strided view of ``buf``, so that numpy copies whole
-    rows instead of gathering every byte by index; the rows that reach past the end of
-    ``buf`` (only the last lines can) come from a padded copy of its last bytes.
+    Each line is one item of :func:`_every_window`, so that numpy copies whole lines instead
+    of gathering every byte by index; the rows that reach past the end of ``buf`` (only the
+    last lines can) come from a padded copy of its last bytes.
     """
     n = starts.size
     if width == 0 or n == 0:
@@ -33,23 +40,31 @@ def _windows(buf, starts, width):
     limit = buf.size - width                  # rows starting after it reach past the end
     cut = int(np.searchsorted(starts, limit, side="right"))   # starts increase
     if cut == n:
-        return as_strided(buf, shape=(limit + 1, width), strides=(1, 1),
-                          writeable=False)[starts]
+        return _every_window(buf, width)[starts].view(np.uint8).reshape(n, width)
     low = int(starts[cut])
     rest = np.concatenate([buf[low:], np.zeros(width, dtype=np.uint8)])
     out = np.empty((n, width), dtype=np.uint8)
     if cut:
-        out[:cut] = as_strided(buf, shape=(limit + 1, width), strides=(1, 1),
-                               writeable=False)[starts[:cut]]
-    out[cut:] = as_strided(rest, shape=(rest.size - width + 1, width), strides=(1, 1),
-                           writeable=False)[starts[cut:] - low]
+        out[:cut] = _every_window(buf, width)[starts[:cut]].view(np.uint8).reshape(cut, width)
+    out[cut:] = _every_window(rest, width)[starts[cut:] - low].view(np.uint8).reshape(
+        n - cut, width)
     return out
 
 
 def _blank_past(rows, lengths):
     """Zero the bytes of each row past its length (in place): a shorter cell of an ``S``
-    column is padded with zeros."""
-    np.multiply(rows, np.arange(rows.shape[1])[None, :] < lengths[:, None], out=rows)
+    column is padded with zeros.
+
+    The 0/1 mask of each row is gathered whole from a table of the ``width + 1`` possible
+    masks (one ``V{width}`` item each), a third of the time of a broadcast comparison whose
+    inner loop is only a row of a few bytes long.
+    """
+    n, width = rows.shape
+    if not width:
+        return
+    masks = np.tri(width + 1, width, -1, dtype=np.uint8)     # row L: ones before L
+    mask = masks.view(f"V{width}").ravel()[lengths].view(np.uint8).reshape(n, width)
+    np.multiply(rows, mask, out=rows)
 
 
 def _cells(buf, begins, bounds, j):
@@ -146,22 +161,35 @@ def scan_digits(data, start, ncols, delimiter, first_line):
     if (key_length < 0).any():
         return None
     tail = _windows(buf, ends - 2 * q, 2 * q)
-    answers = tail[:, 1::2]
-    if (tail[:, 0::2] != delimiter).any() or ((answers - np.uint8(_ZERO)) > 9).any():
+    # checked by reductions (min, max) rather than by comparisons, which would each make a
+    # boolean array as large as the answers
+    marks = tail[:, 0::2]
+    if int(marks.min()) != delimiter or int(marks.max()) != delimiter:
+        return None
+    answers = np.ascontiguousarray(tail[:, 1::2])     # rows of q bytes, no stride
+    del tail, marks
+    if int(answers.min()) < _ZERO or int(answers.max()) > _ZERO + 9:
         return None
     width = int(key_length.max())
     keys = _windows(buf, begins, width)
     _blank_past(keys, key_length)
     at_delimiter = keys == delimiter
-    if (at_delimiter.sum(1) != p - 1).any():
+    # row-major positions of the delimiters: p - 1 in every row if there are n (p - 1) in
+    # all and the first and last of each consecutive p - 1 are in the same row, that row
+    # (checked on the positions, not by a sum along rows, slow on a few bytes a row)
+    row, column = np.divmod(np.flatnonzero(at_delimiter), max(width, 1))
+    if row.size != ends.size * (p - 1):
         return None
+    if p > 1:
+        row = row.reshape(-1, p - 1)
+        number = np.arange(ends.size)
+        if (row[:, 0] != number).any() or (row[:, -1] != number).any():
+            return None
     if _padded_edge(keys, at_delimiter, key_length):
         return None
     bounds = np.empty((ends.size, p + 1), dtype=np.int64)
     bounds[:, 0], bounds[:, -1] = 0, key_length
-    # row-major positions of the delimiters, p - 1 per row: their columns in row order
-    if p > 1:
-        bounds[:, 1:-1] = (np.flatnonzero(at_delimiter) % width).reshape(-1, p - 1)
+    bounds[:, 1:-1] = column.reshape(ends.size, p - 1)     # their columns, in row order
     columns = [_cells(buf, begins, bounds, j) for j in range(p)]
     columns += [answers[:, j].view("S1") for j in range(q)]
     lines = first_line + np.arange(ends.size, dtype=np.int64)

@@ -11,7 +11,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["GoalScores", "goal_scores", "POOLED", "as_slice", "block_totals"]
+from .counted import PairCounts, pair_counts
+
+__all__ = ["GoalScores", "goal_scores", "POOLED", "as_slice", "block_totals", "answer_matrix",
+           "column_sums"]
 
 log = logging.getLogger(__name__)
 
@@ -50,6 +53,10 @@ class GoalScores:
         exclusions are the terms').
     pooled : bool, optional
         These are all terms stacked (default False).
+    pairs : PairCounts, optional
+        The counts of each (first, last phase) pair of scores, when the scores are integer
+        answer sums over the goal's items and there are two phases
+        (:mod:`assessment.counted`), else ``None``.
     """
 
     term: str
@@ -63,6 +70,7 @@ class GoalScores:
     item_sums: tuple = None
     excluded: list = None
     pooled: bool = False
+    pairs: PairCounts = None
 
 
 def _reasons(ids, present, answered, complete, phases, goal):
@@ -83,7 +91,7 @@ def _groups(survey):
     Students are numbered by the survey's student codes, so within a term the groups are in
     the order of ``np.unique`` of the ids, as the term's students always were.
     """
-    n_rows = survey.scores.shape[0]
+    n_rows = survey.student.shape[0]
     n_ids = int(survey.codes["student"].max()) + 1 if n_rows else 0
     key = survey.codes["term"].astype(np.int64) * n_ids + survey.codes["student"]
     size = len(survey.terms) * n_ids
@@ -99,22 +107,57 @@ def _groups(survey):
     return group, keys // max(n_ids, 1)
 
 
-def _row_goal_means(scores, goal_columns):
-    """Each row's mean over each goal's items, shape (rows, goals); ``nan`` if one is missing.
+_EXACT = 2 ** 24
+"""Integers up to this are exact in float32, and so is every partial sum of them below it."""
 
-    One ``np.add.reduceat`` over the item columns (put goal by goal first if a goal's items
-    are not adjacent); no BLAS call, whose threads only add overhead on a tall, narrow array.
+
+def _float32_rows(X, bound):
+    """Consecutive row chunks of an integer matrix as float32, one reused buffer.
+
+    A chunk has at most 8192 rows (a buffer that stays in cache) and so few that a column
+    sum of values up to ``bound`` stays below :data:`_EXACT`: a float32 BLAS product over a
+    chunk is then the exact integer, in whatever order it adds (8192 rows of one-digit
+    squares, 81 each, sum to 663,552).
+
+    Yields
+    ------
+    tuple
+        ``(first row, chunk)``; the chunk is overwritten by the next one.
     """
+    rows = max(1, min(8192, _EXACT // max(int(bound), 1)))
+    buffer = np.empty((min(rows, X.shape[0]), X.shape[1]), dtype=np.float32)
+    for a in range(0, X.shape[0], rows):
+        chunk = buffer[:min(rows, X.shape[0] - a)]
+        chunk[...] = X[a:a + rows]
+        yield a, chunk
+
+
+def _row_goal_sums(scores, goal_columns):
+    """Each row's sum over each goal's items, shape (goals, rows); ``nan`` if one is missing.
+
+    Integer answers (``uint8``): float32 sums of all goals at once, the product of each chunk
+    of rows with the 0/1 matrix item → goal (exact, :func:`_float32_rows`; half the memory of
+    float64). Float scores (``nan`` would spread through a product): one ``np.add.reduceat``
+    over the item columns (put goal by goal first if a goal's items are not adjacent).
+    Divided by the goal's number of items, either gives the goal scores: the same floats, as
+    a float sum of small integers is exact too.
+    """
+    if scores.dtype == np.uint8:
+        weights = np.zeros((scores.shape[1], len(goal_columns)), dtype=np.float32)
+        for g, cols in enumerate(goal_columns):
+            weights[cols, g] = 1.0
+        sums = np.empty((len(goal_columns), scores.shape[0]), dtype=np.float32)
+        for a, chunk in _float32_rows(scores, 1):
+            np.matmul(chunk, weights, out=sums[:, a:a + chunk.shape[0]].T)
+        return sums
     flat = [c for cols in goal_columns for c in cols]
     if flat != list(range(flat[0], flat[0] + len(flat))):
         scores = scores[:, flat]
         flat = list(range(len(flat)))
-    sizes = np.array([len(cols) for cols in goal_columns])
+    sizes = [len(cols) for cols in goal_columns]
     starts = flat[0] + np.concatenate([[0], np.cumsum(sizes)[:-1]])
     view = scores[:, flat[0]:flat[-1] + 1]
-    means = np.add.reduceat(view, starts - flat[0], axis=1)
-    means /= sizes                                  # in place: no second (rows, goals) array
-    return means
+    return np.add.reduceat(view, starts - flat[0], axis=1).T
 
 
 def block_totals(survey, rows, block):
@@ -137,9 +180,55 @@ def block_totals(survey, rows, block):
     """
     totals = survey.block_sums.get(block)
     if totals is None:
-        B = survey.scores[rows]
-        totals = survey.block_sums[block] = (B.sum(0), np.einsum("ij,ij->j", B, B))
+        totals = survey.block_sums[block] = column_sums(answer_matrix(survey)[rows])
     return totals
+
+
+def answer_matrix(survey):
+    """The survey's integer answers if it holds them (see :attr:`Survey.answers`), else its
+    float scores.
+
+    Parameters
+    ----------
+    survey : Survey
+        The answers.
+
+    Returns
+    -------
+    numpy.ndarray, shape (rows, items)
+        ``uint8`` or float.
+    """
+    return survey.answers if survey.answers is not None else survey.scores
+
+
+def column_sums(X):
+    """Sum and sum of squares of each column, as floats.
+
+    Parameters
+    ----------
+    X : numpy.ndarray, shape (rows, columns)
+        Float scores, or ``uint8`` answers (summed exactly: the same floats as a float sum
+        of the same small integers).
+
+    Returns
+    -------
+    tuple of numpy.ndarray of float
+        ``(sum, sum of squares)`` per column, ``nan`` where a column holds one.
+    """
+    if X.dtype == np.uint8:
+        # float32 products with a vector of ones, a chunk of rows at a time: exact (see
+        # _float32_rows), several times faster than integer reductions
+        total, squares = np.zeros(X.shape[1]), np.zeros(X.shape[1])
+        top = int(X.max(initial=0))
+        ones = None
+        for _, chunk in _float32_rows(X, top * top):
+            if ones is None or ones.size != chunk.shape[0]:
+                ones = np.ones(chunk.shape[0], dtype=np.float32)
+            total += ones @ chunk
+            np.square(chunk, out=chunk)
+            squares += ones @ chunk
+        return total, squares
+    return X.sum(0), np.einsum("ij,ij->j", X, X)
 
 
 def as_slice(index):
@@ -202,10 +291,11 @@ def goal_scores(survey, *, pooled=True, keep_items=False, item_sums=True):
     -----
     Vectorised: rows are numbered by term × student without sorting (direct addressing, or
     one ``np.unique`` when the ids are too sparse), goal scores of every row come from one
-    ``np.add.reduceat``, rows are put in term × phase blocks by a radix sort of the small
-    block label, and the item sums per block are taken once for all items, on a view when the
-    block's rows are evenly spaced (a file sorted by term and student). ``tests/test_assessment_paired.py``
-    compares the result with a per-student loop.
+    pass over the answers (:func:`_row_goal_sums`; exact float32 products for integer
+    answers), rows are put in term × phase blocks by a radix sort of the small block label,
+    and the item sums per block are taken once for all items, on a view when the block's
+    rows are evenly spaced (a file sorted by term and student).
+    ``tests/test_assessment_paired.py`` compares the result with a per-student loop.
 
     Examples
     --------
@@ -229,36 +319,43 @@ def goal_scores(survey, *, pooled=True, keep_items=False, item_sums=True):
     spans = [slice(c[0], c[-1] + 1) if c == list(range(c[0], c[-1] + 1)) else c
              for c in goals.values()]
     k, n_terms = len(survey.phases), len(survey.terms)
-    scores = survey.scores
+    scores = answer_matrix(survey)
     group, group_term = _groups(survey)
-    means = _row_goal_means(scores, list(goals.values()))
+    row_sums = _row_goal_sums(scores, list(goals.values()))
     label = (survey.codes["term"] * k + survey.codes["phase"]).astype(
         np.int16 if n_terms * k < 2**15 else np.int64)
     order = np.argsort(label, kind="stable")              # radix sort for small ints
     block_bounds = np.concatenate([[0], np.cumsum(np.bincount(label, minlength=n_terms * k))])
     term_bounds = np.searchsorted(group_term, np.arange(n_terms + 1))
+    # integer answers, two phases: the statistics from the counts of each pair of scores
+    levels = (int(scores.max(initial=0)) if scores.dtype == np.uint8 and k == 2 else None)
     out = []
     for t, term in enumerate(survey.terms):
         g0, n = int(term_bounds[t]), int(term_bounds[t + 1] - term_bounds[t])
-        cube = np.full((n, k, len(goals)), np.nan)
-        present = np.zeros((n, k), dtype=bool)
+        # goal x phase x student sums: a goal's (n, k) values are cube[g].T / m,
+        # Fortran-ordered, and each phase's scores of a goal are contiguous
+        cube = np.full((len(goals), k, n), np.nan, dtype=row_sums.dtype)
+        present = np.zeros((k, n), dtype=bool)
         ids = np.empty(n, dtype=survey.student.dtype)
         blocks = []
         for j in range(k):
             b = t * k + j
             rows = order[block_bounds[b]:block_bounds[b + 1]]
             loc = group[rows] - g0
-            present[loc, j] = True
-            cube[loc, j] = means[rows]
+            present[j, loc] = True
+            for g in range(len(goals)):       # 1-D gathers: twice as fast as one 2-D
+                cube[g, j, loc] = row_sums[g, rows]
             ids[loc] = survey.student[rows]
             blocks.append((as_slice(rows), loc))
-        complete = present.all(1)
+        complete = present.all(0)
         for g, (goal, span) in enumerate(zip(goals, spans)):
-            answered_each = ~np.isnan(cube[:, :, g])
-            answered = answered_each.all(1)
+            answered_each = ~np.isnan(cube[g])
+            answered = answered_each.all(0)
             keep = complete & answered
             every = bool(keep.all())
-            values = cube[:, :, g] if every else cube[keep, :, g]
+            m = len(goals[goal])
+            answer_sums = cube[g] if every else cube[g][:, keep]
+            values = np.divide(answer_sums.T, m, dtype=float)         # float64, as s / m
             sums, squares, items = [], [], []
             for b, (rows, loc) in enumerate(blocks if item_sums or keep_items else []):
                 # rows of X in the order of ``loc``: the sums do not care (gathered only
@@ -273,8 +370,9 @@ def goal_scores(survey, *, pooled=True, keep_items=False, item_sums=True):
                     sums.append(total[span])
                     squares.append(total_sq[span])
                 else:
-                    sums.append(X.sum(0))
-                    squares.append(np.einsum("ij,ij->j", X, X))
+                    total, total_sq = column_sums(X)
+                    sums.append(total)
+                    squares.append(total_sq)
                 if keep_items:
                     Z = np.empty((n, X.shape[1]))
                     Z[loc[keep[loc]] if not every else loc] = X
@@ -284,8 +382,10 @@ def goal_scores(survey, *, pooled=True, keep_items=False, item_sums=True):
                 np.stack(items, 1) if keep_items else None, ids[keep] if not every else ids,
                 int((~complete).sum()), int((complete & ~answered).sum()),
                 (np.array(sums), np.array(squares)) if item_sums else None,
-                [] if every else _reasons(ids, present, answered_each, complete,
-                                          survey.phases, goal)))
+                [] if every else _reasons(ids, present.T, answered_each.T, complete,
+                                          survey.phases, goal),
+                pairs=None if levels is None else pair_counts(answer_sums, m,
+                                                                  m * levels + 1)))
     if pooled and n_terms > 1:
         out.extend(_pool(out, goals, survey.phases))
     return out
@@ -298,7 +398,8 @@ def _pool(per_term, goals, phases):
         parts = [g for g in per_term if g.goal == goal]
         items = (np.concatenate([g.items for g in parts])
                  if all(g.items is not None for g in parts) else None)
-        values = np.asfortranarray(np.concatenate([g.values for g in parts]))
+        # stacked as (k, n) rows, so that the (n, k) result is Fortran-ordered: one copy
+        values = np.concatenate([g.values.T for g in parts], axis=1).T
         # goals that kept every student of each term share the terms' id arrays: stack once
         key = tuple(id(g.students) for g in parts)
         if key not in stacked:
@@ -307,5 +408,7 @@ def _pool(per_term, goals, phases):
             POOLED, goal, list(phases), values, items, stacked[key],
             sum(g.n_incomplete for g in parts), sum(g.n_missing for g in parts),
             (sum(g.item_sums[0] for g in parts), sum(g.item_sums[1] for g in parts))
-            if all(g.item_sums is not None for g in parts) else None, [], True))
+            if all(g.item_sums is not None for g in parts) else None, [], True,
+            PairCounts(parts[0].pairs.m, sum(g.pairs.counts for g in parts)) if all(
+                g.pairs is not None for g in parts) else None))
     return pooled
