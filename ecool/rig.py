@@ -457,6 +457,7 @@ class TestCell:
             u_miss = self._sensor_faults.speed_draws(times)
         else:
             u_miss = np.full(ticks, math.nan)
+        # the kernel's memory, slot by slot as ecool.rigloop's notes list them
         mem = np.array([self._lagged[n] for n in MUX_INPUTS] + [self._held[n] for n in MUX_INPUTS]
                        + [self._scan, self._speeds["fan_rpm"], math.nan, 0.0, 0.0,
                           self._sensor_faults.frozen, self._v_f, 0.0, math.nan,
