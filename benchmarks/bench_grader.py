@@ -169,6 +169,8 @@ def _otter_test(q, ref, case, hidden):
         rtol, atol = 0.0, atol + rtol * float(np.ptp(np.asarray(expected, dtype=float)))
     if q.kind == "variable":
         check = f"assert np.isclose({q.function}, {float(expected)!r}, rtol={rtol!r}, atol={atol!r})"
+    elif isinstance(expected, dict):   # a figure's summary: otter calls it, checks no lines
+        check = f"assert {q.function}({args}) is not None"
     elif isinstance(expected, str):
         check = f"assert {q.function}({args}) == {expected!r}"
     elif np.ndim(expected):
