@@ -138,7 +138,10 @@ def _convert(value, z, i, chain):
     return _quantise(value, lo, hi, bits)
 
 
-@_jit()
+# inlined into run (numba's IR): numba links a called kernel's code into its caller and
+# optimises it again there, so each level of calls between run and the RK4 step added some
+# 6 s of CPU to the first compile in a fresh environment (35 -> 27 s with this level gone)
+@_jit(inline=True)
 def _piece(y, start, end, rows, starts, breaks, onset, healthy, faulty, cells, layout, v_f):
     """The plant over one piece of a tick, cut at the breakpoints inside (``_integrate``)."""
     h_max, e_hyd, clock, n_cells = layout
