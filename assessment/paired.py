@@ -185,7 +185,7 @@ def block_totals(survey, rows, block):
 
 
 def answer_matrix(survey):
-    """The survey's integer answers if it holds them (see :attr:`Survey.answers`), else its
+    """The survey's integer answers if it holds them (see ``Survey.answers``), else its
     float scores.
 
     Parameters
@@ -291,7 +291,7 @@ def goal_scores(survey, *, pooled=True, keep_items=False, item_sums=True):
     -----
     Vectorised: rows are numbered by term × student without sorting (direct addressing, or
     one ``np.unique`` when the ids are too sparse), goal scores of every row come from one
-    pass over the answers (:func:`_row_goal_sums`; exact float32 products for integer
+    pass over the answers (``_row_goal_sums``; exact float32 products for integer
     answers), rows are put in term × phase blocks by a radix sort of the small block label,
     and the item sums per block are taken once for all items, on a view when the block's
     rows are evenly spaced (a file sorted by term and student).

@@ -114,7 +114,8 @@ class Survey:
 
     @property
     def scores(self):
-        """numpy.ndarray of float, shape (rows, items): the answers, ``nan`` where missing."""
+        """The answers as floats, ``nan`` where missing: an array of ``(rows, items)``, made
+        from the integer answers on first use and kept."""
         if self._scores is None:
             self._scores = self.answers.astype(float)
         return self._scores

@@ -12,7 +12,7 @@ arithmetic in the same order, in one call of a numba kernel (plain Python withou
 * one multiplexer slot per tick (or every input), A/D conversion with noise and
   quantisation (``ecool.rig._quantise``);
 * the fan-speed sample (``omega_fan / RPM``, ``inf`` at a dropout or a sensor fault's miss);
-* in :func:`closed_loop`, the Table A.1 controller on the measured ``T_e`` every period,
+* in :func:`ecool.rig.closed_loop`, the Table A.1 controller on the measured ``T_e`` every period,
   the D/A's clip and quantisation of its write.
 
 The random numbers are drawn before the kernel runs, in the cell's documented order
