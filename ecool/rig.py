@@ -422,7 +422,9 @@ class TestCell:
         """What :func:`ecool.rigloop.run` takes of the plant: segment rows, their starts and
         the times no step straddles; the plant tuples of ``ecool.fastloop.held_plant``,
         healthy and faulty after a plant fault's onset (``inf`` without); with transport
-        cells their tuple (``ecool.fastloop.held_cells``); the state's layout."""
+        cells their tuple (``ecool.fastloop.held_cells``); the state's layout; the chain's
+        tuple (:mod:`ecool.rigloop`'s notes). Built once: none of it changes while the cell
+        runs."""
         p, t_ref, fault = self.plant.params, self.profile.t_ref, self.fault
         healthy = faulty = fastloop.held_plant(p, t_ref)
         if self._onset is not None:
@@ -435,12 +437,12 @@ class TestCell:
         return (np.array(fastloop.held_segments(self.profile, p)),
                 np.array(self._pieces[0], dtype=float), np.array(self._breaks, dtype=float),
                 math.inf if self._onset is None else float(self._onset), healthy, faulty,
-                cells, layout)
+                cells, layout, self._chain_tuple())
 
     def _chain_tuple(self):
         """The chain as :mod:`ecool.rigloop` takes it (its module notes)."""
-        c, f = self.chain, self._sensor_faults.fault
-        miss = f.rate if f is not None and f.channel == "fan_rpm" else 0.0
+        c, faults = self.chain, self._sensor_faults
+        miss = faults.fault.rate if faults.misses_speed else 0.0
         return (float(c.noise_K), float(c.span_K[0]), float(c.span_K[1]), float(c.adc_bits),
                 1.0 if c.mux_slot_s else 0.0, float(c.lag_s), float(c.dropout_rate),
                 float(self.plant.params.T_inf), float(miss))
@@ -466,7 +468,7 @@ class TestCell:
         control = (0.0,) * 17 if control is None else control
         out = np.empty((len(first) if control[0] else 0, 10))
         self.time = rigloop.run(y, mem, self.time, steps, full, first, *self._kernel,
-                                self._chain_tuple(), z_temp.ravel(), u_drop, u_miss, control, out)
+                                z_temp.ravel(), u_drop, u_miss, control, out)
         self._y = y
         self._lagged = dict(zip(MUX_INPUTS, mem[:8].tolist()))
         self._held = dict(zip(MUX_INPUTS, mem[8:16].tolist()))
