@@ -2,9 +2,9 @@
 
 import sys
 
-from .cli import main
+from .cli import command
 
 __all__ = []
 
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(command())

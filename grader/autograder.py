@@ -161,4 +161,5 @@ def main(argv=None):
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    from .cli import command
+    sys.exit(command(main))

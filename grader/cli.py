@@ -8,13 +8,14 @@ fewer than two readable submissions to compare.
 """
 
 import argparse
+import gc
 import logging
 import sys
 
 from .errors import GraderError
 from .exports import TerminalFormatter
 
-__all__ = ["main", "build_parser"]
+__all__ = ["main", "command", "build_parser"]
 
 log = logging.getLogger("grader")
 
@@ -149,6 +150,31 @@ def _setup_logging(quiet):
     root.handlers[:] = [handler]
     root.setLevel(logging.WARNING if quiet else logging.INFO)
     root.propagate = False
+
+
+def command(program=None):
+    """The ``grader`` program: run ``program`` (default :func:`main`); return its exit code.
+
+    Before the interpreter exits, :func:`gc.freeze` moves every object into the permanent
+    generation, which the interpreter's last garbage collection does not walk: after a
+    batch, the lab's, numba's and matplotlib's objects made that walk 0.4-0.6 s of
+    nothing, every run. The objects are still freed with their modules; only cycles are
+    left to the end of the process, as they may be at any exit.
+
+    Parameters
+    ----------
+    program : callable, optional
+        A ``main()`` without arguments returning the exit code (``python -m
+        grader.autograder`` passes its own).
+
+    Returns
+    -------
+    int
+        The exit code.
+    """
+    code = (program or main)()
+    gc.freeze()
+    return code
 
 
 def main(argv=None):

@@ -222,6 +222,68 @@ def _group_tests(q, question):
     return tests
 
 
+_FLAT = json.JSONEncoder(ensure_ascii=False, sort_keys=True)
+"""Encoder of the one-line parts: without ``indent``, :mod:`json` encodes in C."""
+
+
 def dumps(obj):
-    """Serialise deterministically (sorted keys, indented)."""
-    return json.dumps(obj, indent=1, sort_keys=True, ensure_ascii=False) + "\n"
+    """Serialise deterministically: sorted keys, one key or item a line, flat lists on one line.
+
+    A list or tuple none of whose items is a list, tuple or dict (a signal, a row of
+    numbers) is written on one line by the C encoder. :func:`json.dumps` with ``indent``
+    encodes in pure Python, about 1 us a number, and puts each on a line of its own: a
+    batch of a lab whose cases take long signals (up to :data:`grader.feedback.MAX_STORED`
+    numbers a value are stored) spent seconds there, in the results files and grades.json.
+
+    Parameters
+    ----------
+    obj : object
+        What :func:`json.dumps` accepts.
+
+    Returns
+    -------
+    str
+        JSON text ending in a newline; ``json.loads`` of it equals ``json.loads`` of
+        ``json.dumps(obj)``.
+
+    Examples
+    --------
+    >>> print(dumps({"b": [1, 2.5], "a": {"c": [[1, 2], [3]], "d": []}}), end="")
+    {
+     "a": {
+      "c": [
+       [1, 2],
+       [3]
+      ],
+      "d": []
+     },
+     "b": [1, 2.5]
+    }
+    """
+    parts = []
+    _dump(obj, 0, parts)
+    parts.append("\n")
+    return "".join(parts)
+
+
+_NESTING = frozenset((list, tuple, dict))
+
+
+def _dump(obj, depth, parts):
+    pad = "\n" + " " * (depth + 1)
+    if isinstance(obj, dict) and obj:
+        parts.append("{")
+        for i, key in enumerate(sorted(obj)):
+            # json's rule for keys: strings as they are, numbers, booleans and None as text
+            name = key if isinstance(key, str) else _FLAT.encode(key)
+            parts.append(("," if i else "") + pad + _FLAT.encode(name) + ": ")
+            _dump(obj[key], depth + 1, parts)
+        parts.append(pad[:-1] + "}")
+    elif isinstance(obj, (list, tuple)) and not _NESTING.isdisjoint(map(type, obj)):
+        parts.append("[")
+        for i, item in enumerate(obj):
+            parts.append(("," if i else "") + pad)
+            _dump(item, depth + 1, parts)
+        parts.append(pad[:-1] + "]")
+    else:
+        parts.append(_FLAT.encode(obj))

@@ -336,10 +336,18 @@ class ForkServer:
         for sb in live:
             sb.kill()
 
+    def shutdown(self):
+        """Let the server go without waiting for it: it forks no more and removes its tree.
+
+        The container tier's tree is some 30,000 links, which take about a second to
+        remove: the batch writes its outputs meanwhile, and :meth:`close` waits.
+        """
+        self.sock.close()
+
     def close(self):
-        """Stop the server."""
+        """Stop the server and wait until it and its folder are gone."""
         try:
-            self.sock.close()
+            self.shutdown()
         finally:
             try:
                 self.proc.wait(timeout=5)

@@ -152,6 +152,7 @@ def grade(lab, submissions, *, out, jobs=1, timeout=20.0, memory_mb=512, budget=
     if shard is not None:
         shard = shards.check_shard(shard)
     early = _early_server(lab, labs_dir, Path(out), force, chosen)
+    server = None
     try:
         try:
             # the master beside the first sandboxes only where they cannot write what it reads
@@ -185,7 +186,7 @@ def grade(lab, submissions, *, out, jobs=1, timeout=20.0, memory_mb=512, budget=
             else:
                 todo.append((s, path))
         if todo:
-            _run(todo, done, loaded, settings, jobs, progress, chosen, early)
+            server = _run(todo, done, loaded, settings, jobs, progress, chosen, early)
         loaded.wait_master()      # its failure stops the batch even when every result was stored
         results = [done[s.student] for s in subs]
         combined = marking.apply_marks(loaded.lab, results, answers, new_marks, out, marks) \
@@ -195,8 +196,9 @@ def grade(lab, submissions, *, out, jobs=1, timeout=20.0, memory_mb=512, budget=
         write_attempts(submissions, subs, loaded.lab, out)
         return GradeReport(results, problems, len(todo), len(subs) - len(todo), out, combined)
     finally:
-        if early is not None:
-            early.close()    # stopped if unused; closing a used one again is harmless
+        for used in (server, early):    # early: stopped if unused; closing one twice is harmless
+            if used is not None:
+                used.close()
 
 
 def _early_server(lab, labs_dir, out, force, tier):
@@ -281,6 +283,8 @@ def _run(todo, done, loaded, settings, jobs, progress, tier=None, early=None):
     The judging thread computes the expected outputs (the master's first, when it runs in
     the background) and judges each submission whose sandboxes have finished, while the
     sandboxes of the next ones run: the references' work is off the sandboxes' way.
+    Returns the fork server, shut down (:meth:`grader.forkserver.ForkServer.shutdown`): the caller closes
+    it once the outputs are written, which its tree's removal overlaps.
     """
     server = start_server(loaded, tier, list(loaded.hide) + list(settings.hide), early)
     bar = _progress(len(todo), progress)
@@ -304,6 +308,7 @@ def _run(todo, done, loaded, settings, jobs, progress, tier=None, early=None):
         if not fut.cancelled() and fut.exception() is not None:
             finished.put(fut)
 
+    finished_ok = False
     try:
         # the judging thread's first task: a master that fails stops the batch at once, not
         # after the first sandboxes have run (the queued submissions are then never started)
@@ -317,6 +322,7 @@ def _run(todo, done, loaded, settings, jobs, progress, tier=None, early=None):
                 log.warning("%s: %s", student, result["message"])
             if bar is not None:
                 bar.update(1)
+        finished_ok = True
     except BaseException:           # a master failure, Ctrl-C, a full disk: the batch stops now
         stopping.set()              # first, so no row cut short by the next line is stored
         server.stop()
@@ -326,7 +332,11 @@ def _run(todo, done, loaded, settings, jobs, progress, tier=None, early=None):
         judges.shutdown(cancel_futures=True)    # the queued judgements are dropped
         if bar is not None:
             bar.close()
-        server.close()
+        if finished_ok:
+            server.shutdown()
+        else:
+            server.close()
+    return server
 
 
 def _write_outputs(results, loaded, out, gradescope, settings, shard=None):

@@ -85,3 +85,23 @@ def test_a_batch_tree_is_removed_when_its_server_stops_or_is_killed(monkeypatch,
     finally:
         server.close()
     assert not os.path.exists(trees[0]) and not os.path.exists(server._confdir)
+
+
+@pytest.mark.skipif("container" not in isolation.available_tiers(), reason="the container tier needs root")
+def test_after_shutdown_the_server_removes_its_tree_itself_and_forks_no_more(monkeypatch):
+    # what a batch relies on to write its outputs while the tree goes
+    from grader.errors import SandboxError
+    from grader.sandbox import Limits
+    monkeypatch.delenv("GRADER_TREE", raising=False)
+    server = ForkServer(preload=["json"], tier="container", hide=[])
+    try:
+        trees = glob.glob(os.path.join(server._confdir, "grader-tree-*", "root"))
+        assert len(trees) == 1
+        server.shutdown()
+        assert server.proc.wait(timeout=60) == 0
+        assert not os.path.exists(trees[0]) and os.path.isdir(server._confdir)   # not close()'s work
+        with pytest.raises(SandboxError):
+            server.spawn(limits=Limits(), hide=[])
+    finally:
+        server.close()
+    assert not os.path.exists(server._confdir)

@@ -170,6 +170,17 @@ def test_cli_unknown_lab_exits_2_with_one_line(tmp_path, capsys):
     assert len(err) == 1 and err[0].startswith("grader: no lab 'no_such_lab'")
 
 
+def test_the_program_exits_with_mains_code_and_its_objects_frozen_for_the_exit():
+    # in a child: a frozen test process would keep every later test's garbage
+    code = ("import gc, sys; from grader.cli import command; "
+            "code = command(lambda: 3); print(gc.get_freeze_count() > 0); sys.exit(code)")
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert (done.returncode, done.stdout.strip()) == (3, "True")
+    done = subprocess.run([sys.executable, "-m", "grader", "grade", "no_such_lab", "x", "--out", "o"],
+                          capture_output=True, text=True)
+    assert done.returncode == 2 and done.stderr.startswith("grader: no lab 'no_such_lab'")
+
+
 def test_cli_bad_inputs_get_one_line_each_and_grading_goes_on(tmp_path):
     (tmp_path / "empty").mkdir()
     _honest(tmp_path / "ok.ipynb")
