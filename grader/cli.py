@@ -155,7 +155,7 @@ def _setup_logging(quiet):
 def command(program=None):
     """The ``grader`` program: run ``program`` (default :func:`main`); return its exit code.
 
-    Before the interpreter exits, :func:`gc.freeze` moves every object into the permanent
+    Before the interpreter exits, ``gc.freeze()`` moves every object into the permanent
     generation, which the interpreter's last garbage collection does not walk: after a
     batch, the lab's, numba's and matplotlib's objects made that walk 0.4-0.6 s of
     nothing, every run. The objects are still freed with their modules; only cycles are

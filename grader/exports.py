@@ -223,22 +223,22 @@ def _group_tests(q, question):
 
 
 _FLAT = json.JSONEncoder(ensure_ascii=False, sort_keys=True)
-"""Encoder of the one-line parts: without ``indent``, :mod:`json` encodes in C."""
+"""Encoder of the one-line parts: without ``indent``, the standard library encodes in C."""
 
 
 def dumps(obj):
     """Serialise deterministically: sorted keys, one key or item a line, flat lists on one line.
 
     A list or tuple none of whose items is a list, tuple or dict (a signal, a row of
-    numbers) is written on one line by the C encoder. :func:`json.dumps` with ``indent``
+    numbers) is written on one line by the C encoder. ``json.dumps`` with ``indent``
     encodes in pure Python, about 1 us a number, and puts each on a line of its own: a
-    batch of a lab whose cases take long signals (up to :data:`grader.feedback.MAX_STORED`
+    batch of a lab whose cases take long signals (up to ``grader.feedback.MAX_STORED``
     numbers a value are stored) spent seconds there, in the results files and grades.json.
 
     Parameters
     ----------
     obj : object
-        What :func:`json.dumps` accepts.
+        What ``json.dumps`` accepts.
 
     Returns
     -------
