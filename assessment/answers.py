@@ -34,8 +34,6 @@ SCALES = {
 }
 """Built-in 5-point text scales (label, lower case, → score)."""
 
-_ZERO = ord("0")
-
 MISSING = frozenset({"", "na", "n/a", "nan", "-", "not applicable"})
 """Cells (lower case) that mark a missing answer."""
 
@@ -235,16 +233,16 @@ def integer_answers(table, columns, *, scale=(1.0, 5.0)):
     Returns
     -------
     numpy.ndarray of uint8, shape (rows, len(columns)), or None
-        Each digit its own score (none missing), when the fast path of
+        Each digit its own score (none missing; a view of the table's values), when the fast path of
         :func:`assessment.table.read_table` read these columns and every digit is within
         ``scale``; else ``None`` (:func:`convert_columns` then reads them, and names the first
         cell outside the scale).
     """
-    digits = table.digit_codes(columns)
+    digits = table.digit_values(columns)
     if digits is None or not digits.size or not (
-            scale[0] <= int(digits.min()) - _ZERO and int(digits.max()) - _ZERO <= scale[1]):
+            scale[0] <= int(digits.min()) and int(digits.max()) <= scale[1]):
         return None
-    return digits - np.uint8(_ZERO)
+    return digits
 
 
 def _fail(table, column, distinct, k, message):

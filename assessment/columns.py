@@ -165,34 +165,53 @@ FEW = 32
 """Distinct cells up to which :func:`factorize` compares instead of sorting (terms, phases)."""
 
 
+def _runs(words):
+    """Codes and first rows of rows of ``uint64`` words that come in long runs of one value
+    (a term column of a file sorted by term), else ``None``.
+
+    One comparison of each row with the next finds the runs; only the runs' values are then
+    sorted (``np.unique``), and each run's code repeated over it: the same codes as
+    ``np.unique`` of every row.
+    """
+    n = words.shape[0]
+    changed = words[1:] != words[:-1]
+    starts = np.flatnonzero(changed if words.shape[1] == 1 else changed.any(1)) + 1
+    if starts.size > n // 16:
+        return None
+    starts = np.concatenate([[0], starts])
+    _, first, run_codes = np.unique(words[starts], axis=0, return_index=True,
+                                    return_inverse=True)
+    codes = np.repeat(run_codes.ravel(), np.diff(np.append(starts, n)))
+    return codes, starts[first]
+
+
 def _few_distinct(words):
     """Codes and first rows of rows of ``uint64`` words with at most :data:`FEW` distinct
     values, else ``None``.
 
-    One comparison of every row per distinct value (a term or phase column has a handful),
-    cheaper than a sort of millions; the codes then follow the sorted values, as
-    ``np.unique``'s would (big-endian words sort as the bytes do).
+    The distinct values are taken from the first rows and every row is looked up among them
+    (``np.searchsorted``, a few comparisons each, cheaper than a sort of millions); a row
+    whose value is not among them sends the column to the sort. The codes follow the sorted
+    values, as ``np.unique``'s would (big-endian words sort as the bytes do).
     """
     n = words.shape[0]
-    if n == 0 or np.unique(words[:4096], axis=0).shape[0] > FEW:
+    if n == 0:
         return None
-    codes = np.full(n, -1, dtype=np.int64)
-    first = []
-    row = 0
-    while row < n:
-        if len(first) == FEW:
+    few = _runs(words)
+    if few is not None:
+        return few
+    distinct, first = np.unique(words[:4096], axis=0, return_index=True)
+    if distinct.shape[0] > FEW:
+        return None
+    if words.shape[1] == 1:
+        codes = np.minimum(np.searchsorted(distinct[:, 0], words[:, 0]), distinct.shape[0] - 1)
+        if (distinct[codes, 0] != words[:, 0]).any():
             return None
-        same = (words[:, 0] == words[row, 0] if words.shape[1] == 1
-                else (words == words[row]).all(1))
-        codes[same] = len(first)
-        first.append(row)
-        unassigned = codes < 0
-        row = int(np.argmax(unassigned)) if unassigned.any() else n
-    first = np.array(first)
-    order = np.lexsort(words[first].T[::-1])     # by first word, then the next, ...
-    rank = np.empty(first.size, dtype=np.int64)
-    rank[order] = np.arange(first.size)
-    return rank[codes], first[order]
+        return codes, first
+    codes = np.full(n, -1, dtype=np.int64)
+    for code, value in enumerate(distinct):
+        codes[(words == value).all(1)] = code
+    return (None if (codes < 0).any() else (codes, first))
 
 
 def factorize(column):

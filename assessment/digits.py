@@ -108,6 +108,70 @@ def _tail_length(first, delimiter, ncols):
     return q if q < ncols else 0             # at least one key cell before them
 
 
+_CHUNK = 1 << 20
+"""Bytes of the file per chunk of whole lines: a chunk's temporaries (its lines' tails, keys
+and delimiters) stay in the processor's cache instead of being arrays as long as the file."""
+
+
+def _line_bounds(buf, pos, stop, end):
+    """Begin and end (its newline, or ``end``) of each line of ``buf[pos:stop]``."""
+    ends = np.flatnonzero(buf[pos:stop] == _NEWLINE)
+    if stop == end:                      # the last line: its final newlines were cut off
+        ends = np.append(ends, stop - pos)
+    ends += pos
+    begins = np.empty_like(ends)
+    begins[0], begins[1:] = pos, ends[:-1] + 1
+    return begins, ends
+
+
+def _answers(buf, ends, delimiter, tail, values):
+    """Each line's tail of delimiter-digit pairs into ``tail`` (its bytes) and the digits'
+    values into ``values``; False if a tail is not such pairs.
+
+    Read as a big-endian 16-bit word, a pair is ``256 * delimiter + digit``: less the pair of
+    the delimiter and ``"0"``, it is the digit's value, 0 to 9, and any other pair (another
+    mark, a byte that is not a digit) comes out above 9 (modulo 2**16), so that one maximum
+    checks every pair.
+    """
+    width = tail.dtype.itemsize
+    tail[...] = _every_window(buf, width)[ends - width]    # (np.take's out= copies buf)
+    digits = np.subtract(tail.view(">u2").reshape(values.shape), 256 * delimiter + _ZERO,
+                         dtype=np.uint16)
+    if int(digits.max()) > 9:
+        return False
+    values[...] = digits
+    return True
+
+
+def _keys(buf, begins, key_length, p, delimiter):
+    """The ``p`` key cells of each line ``[begin, begin + key_length)`` as byte columns, or
+    ``None`` if a line has not ``p - 1`` delimiters there or a cell has a space at an edge."""
+    width = int(key_length.max())
+    # windows a power of two wide: a delimiter's row and column are a shift and a mask
+    shift = max(width - 1, 0).bit_length()
+    keys = _windows(buf, begins, 1 << shift)
+    _blank_past(keys, key_length)
+    at_delimiter = keys == delimiter
+    # row-major positions of the delimiters: p - 1 in every row if there are n (p - 1) in
+    # all and the first and last of each consecutive p - 1 are in the same row, that row
+    # (checked on the positions, not by a sum along rows, slow on a few bytes a row)
+    flat = np.flatnonzero(at_delimiter)
+    n = begins.size
+    if flat.size != n * (p - 1):
+        return None
+    if p > 1:
+        row = (flat >> shift).reshape(n, p - 1)
+        number = np.arange(n)
+        if (row[:, 0] != number).any() or (row[:, -1] != number).any():
+            return None
+    if _padded_edge(keys, at_delimiter, key_length):
+        return None
+    bounds = np.empty((n, p + 1), dtype=np.int64)
+    bounds[:, 0], bounds[:, -1] = 0, key_length
+    bounds[:, 1:-1] = (flat & ((1 << shift) - 1)).reshape(n, p - 1)
+    return [_cells(buf, begins, bounds, j) for j in range(p)]
+
+
 def scan_digits(data, start, ncols, delimiter, first_line):
     """The byte columns of an unquoted body in the usual layout, or ``None``.
 
@@ -129,15 +193,23 @@ def scan_digits(data, start, ncols, delimiter, first_line):
     tuple or None
         ``(columns, lines, digits)``: one byte array per column as
         :func:`assessment.table.read_table` gives them, the file line of each row, and
-        ``(first, codes)`` with ``codes`` the (rows, q) ``uint8`` ASCII codes of the q answer
-        columns starting at column ``first`` (for :func:`assessment.answers.convert_columns`
-        to read without stacking). ``None`` if any line is not in the layout.
+        ``(first, values)`` with ``values`` the (rows, q) ``uint8`` values (0 to 9) of the q
+        answer columns starting at column ``first`` (for
+        :func:`assessment.answers.integer_answers` to take as they are). ``None`` if any
+        line is not in the layout.
+
+    Notes
+    -----
+    The body is read a chunk of whole lines (:data:`_CHUNK` bytes) at a time, so that each
+    step works in the cache; the tails and the answers' values go straight into arrays
+    made once for the whole file (sized for the most lines it could hold; pages never
+    written cost no memory).
 
     Examples
     --------
-    >>> columns, lines, (first, codes) = scan_digits(b"id,Q1,Q2\\na,3,4\\nbb,5,1\\n", 9, 3,
-    ...                                              ord(","), 2)
-    >>> [c.tolist() for c in columns], lines.tolist(), first, (codes - 48).tolist()
+    >>> columns, lines, (first, values) = scan_digits(b"id,Q1,Q2\\na,3,4\\nbb,5,1\\n", 9, 3,
+    ...                                               ord(","), 2)
+    >>> [c.tolist() for c in columns], lines.tolist(), first, values.tolist()
     ([[b'a', b'bb'], [b'3', b'5'], [b'4', b'1']], [2, 3], 1, [[3, 4], [5, 1]])
     >>> scan_digits(b"id,Q1\\na,3\\nb,x\\n", 6, 2, ord(","), 2) is None
     True
@@ -153,44 +225,32 @@ def scan_digits(data, start, ncols, delimiter, first_line):
         return None
     p = ncols - q
     buf = np.frombuffer(data, dtype=np.uint8, count=end)
-    ends = np.flatnonzero(buf[start:] == _NEWLINE) + start
-    ends = np.append(ends, end)
-    begins = np.empty_like(ends)
-    begins[0], begins[1:] = start, ends[:-1] + 1
-    key_length = ends - 2 * q - begins           # the keys, up to the delimiter before Q1
-    if (key_length < 0).any():
-        return None
-    tail = _windows(buf, ends - 2 * q, 2 * q)
-    # checked by reductions (min, max) rather than by comparisons, which would each make a
-    # boolean array as large as the answers
-    marks = tail[:, 0::2]
-    if int(marks.min()) != delimiter or int(marks.max()) != delimiter:
-        return None
-    answers = np.ascontiguousarray(tail[:, 1::2])     # rows of q bytes, no stride
-    del tail, marks
-    if int(answers.min()) < _ZERO or int(answers.max()) > _ZERO + 9:
-        return None
-    width = int(key_length.max())
-    keys = _windows(buf, begins, width)
-    _blank_past(keys, key_length)
-    at_delimiter = keys == delimiter
-    # row-major positions of the delimiters: p - 1 in every row if there are n (p - 1) in
-    # all and the first and last of each consecutive p - 1 are in the same row, that row
-    # (checked on the positions, not by a sum along rows, slow on a few bytes a row)
-    row, column = np.divmod(np.flatnonzero(at_delimiter), max(width, 1))
-    if row.size != ends.size * (p - 1):
-        return None
-    if p > 1:
-        row = row.reshape(-1, p - 1)
-        number = np.arange(ends.size)
-        if (row[:, 0] != number).any() or (row[:, -1] != number).any():
+    most = (end - start) // (2 * q + 1) + 1          # a line holds at least its tail
+    tails = np.empty(most, dtype=f"V{2 * q}")
+    values = np.empty((most, q), dtype=np.uint8)
+    parts = [[] for _ in range(p)]
+    pos, n = start, 0
+    while pos < end:
+        stop = min(pos + _CHUNK, end)
+        if stop < end:
+            newline = data.find(b"\n", stop - 1, end)
+            stop = end if newline < 0 else newline + 1
+        begins, ends = _line_bounds(buf, pos, stop, end)
+        key_length = ends - 2 * q - begins           # the keys, up to the delimiter before Q1
+        if int(key_length.min()) < 0:
             return None
-    if _padded_edge(keys, at_delimiter, key_length):
-        return None
-    bounds = np.empty((ends.size, p + 1), dtype=np.int64)
-    bounds[:, 0], bounds[:, -1] = 0, key_length
-    bounds[:, 1:-1] = column.reshape(ends.size, p - 1)     # their columns, in row order
-    columns = [_cells(buf, begins, bounds, j) for j in range(p)]
-    columns += [answers[:, j].view("S1") for j in range(q)]
-    lines = first_line + np.arange(ends.size, dtype=np.int64)
-    return columns, lines, (p, answers)
+        m = ends.size
+        if not _answers(buf, ends, delimiter, tails[n:n + m], values[n:n + m]):
+            return None
+        cells = _keys(buf, begins, key_length, p, delimiter)
+        if cells is None:
+            return None
+        for part, column in zip(parts, cells):
+            part.append(column)
+        n += m
+        pos = stop
+    tail = tails[:n].view(np.uint8).reshape(n, 2 * q)
+    columns = [np.concatenate(part) for part in parts]
+    columns += [tail[:, 2 * j + 1].view("S1") for j in range(q)]
+    lines = first_line + np.arange(n, dtype=np.int64)
+    return columns, lines, (p, values[:n])

@@ -27,7 +27,9 @@ file and row for an empty file or a row of the wrong length. Qualtrics' two extr
 import csv
 import io
 import logging
+import mmap
 import os
+import re
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -63,9 +65,9 @@ class Table:
     header_line : int
         File line of the header.
     digits : tuple or None
-        ``(first, codes)`` when the fast path read the file: ``codes`` is the (rows, q)
-        ``uint8`` matrix of the ASCII digits of the q answer columns from column ``first`` on
-        (``columns`` holds the same cells), else ``None``.
+        ``(first, values)`` when the fast path read the file: ``values`` is the (rows, q)
+        ``uint8`` matrix of the digits' values (0 to 9) of the q answer columns from column
+        ``first`` on (``columns`` holds the same cells as text), else ``None``.
     """
 
     path: str
@@ -76,8 +78,8 @@ class Table:
     header_line: int = 1
     digits: tuple = None
 
-    def digit_codes(self, columns):
-        """The ASCII codes of answer columns read by the fast path, without a copy.
+    def digit_values(self, columns):
+        """The values of answer columns read by the fast path, without a copy.
 
         Parameters
         ----------
@@ -92,13 +94,12 @@ class Table:
         """
         if self.digits is None or not columns:
             return None
-        first, codes = self.digits
+        first, values = self.digits
         a = columns[0] - first
         if a >= 0 and list(columns) == list(range(columns[0], columns[0] + len(columns))) \
-                and a + len(columns) <= codes.shape[1]:
-            return codes[:, a:a + len(columns)]
+                and a + len(columns) <= values.shape[1]:
+            return values[:, a:a + len(columns)]
         return None
-
 
     @property
     def n_rows(self):
@@ -317,6 +318,21 @@ def _skip_qualtrics(header, rows, lines, path, notes):
     return rows, lines
 
 
+def _content(name):
+    """The bytes of file ``name``: mapped into memory (``mmap``, read-only) rather than
+    copied, except for an empty file (which cannot be mapped).
+
+    A mapping shares the system's cached pages of the file: no copy of the file and none of
+    the page faults of a fresh buffer its size (about 0.1 s of CPU for 100 MB). The result
+    has what the reader uses of ``bytes`` (slices, ``find``, ``len``, the buffer).
+    """
+    with open(name, "rb") as handle:
+        try:
+            return mmap.mmap(handle.fileno(), 0, access=mmap.ACCESS_READ)
+        except ValueError:               # an empty file
+            return handle.read()
+
+
 def read_table(path, *, fast=True):
     """Read the CSV file at ``path`` into a :class:`Table`.
 
@@ -350,33 +366,33 @@ def read_table(path, *, fast=True):
     """
     name = os.fspath(path)
     try:
-        with open(name, "rb") as handle:
-            data = handle.read()
+        data = _content(name)
     except FileNotFoundError:
         raise InputError(where(name) + "no such file") from None
     except IsADirectoryError:
         raise InputError(where(name) + "is a directory, not a CSV file") from None
     notes, digits = [], None
-    if data.startswith(_BOM):
+    if data[:len(_BOM)] == _BOM:
         data = data[len(_BOM):]
         notes.append(f"{name}: removed a UTF-8 byte-order mark")
     buf = np.frombuffer(data, dtype=np.uint8)
     if buf.size and buf.max() >= 128:
         try:
-            data.decode("utf-8")
+            str(data, "utf-8")
         except UnicodeDecodeError as exc:
             raise InputError(where(name) + f"not UTF-8 text (byte {exc.start}); save it as "
                              "CSV UTF-8") from None
-    if not data or data.isspace():          # (not data.strip(): a copy of the whole file)
+    if re.search(rb"\S", data) is None:      # empty, or white space only
         raise InputError(where(name) + "the file is empty")
-    lead = len(data) - len(data.lstrip(b"\r\n"))
-    first = data[lead:data.find(b"\n", lead) if b"\n" in data[lead:] else len(data)]
+    lead = re.match(rb"[\r\n]*", data).end()
+    newline = data.find(b"\n", lead)
+    first = data[lead:len(data) if newline < 0 else newline]
     first = first.decode("utf-8").rstrip("\r")
     delimiter = ";" if first.count(";") > first.count(",") else ","
     if delimiter != ",":
         notes.append(f"{name}: read with {delimiter!r} as the delimiter")
-    if b'"' in data:
-        header, header_line, rows, lines = _read_quoted(data.decode("utf-8"), delimiter, name)
+    if data.find(b'"') >= 0:
+        header, header_line, rows, lines = _read_quoted(str(data, "utf-8"), delimiter, name)
         rows, lines = _skip_qualtrics(header, rows, lines, name, notes)
         columns = [_encode(list(col)) for col in zip(*rows)] if rows else [
             np.array([], dtype="S1") for _ in header]
@@ -384,7 +400,6 @@ def read_table(path, *, fast=True):
     else:
         header_line = data[:lead].count(b"\n") + 1
         header = _split_header(first, delimiter, name, header_line)
-        newline = data.find(b"\n", lead)
         body = len(data) if newline < 0 else newline + 1
         quick = scan_digits(data, body, len(header), ord(delimiter), header_line + 1) \
             if fast else None
