@@ -385,7 +385,7 @@ a label of the 5-point agreement or frequency scales; give --labels FILE (column
         codes = [c[keep] for c in codes]
         notes.append(f"{len(dropped)} repeated row(s) dropped (--duplicates {duplicates}); "
                      "listed with the excluded students")
-    first_seen = np.unique(codes[2], return_index=True)[1]
+    first_seen = _first_rows(codes[2], len(text[2]))
     found = [str(text[2][codes[2][i]]) for i in np.sort(first_seen)]
     ordered = order_phases(found, phases, path=", ".join(paths))
     survey = survey_from_arrays(student, term_, phase_, names, scores, item_map,
@@ -397,9 +397,25 @@ a label of the 5-point agreement or frequency scales; give --labels FILE (column
     return survey
 
 
+FIRST_BY_SEARCH = 64
+"""Codes up to which :func:`_first_rows` searches for each instead of sorting them."""
+
+
+def _first_rows(codes, count):
+    """The first row holding each of the codes ``0 .. count - 1`` (each held by some row).
+
+    A few codes (terms, phases) are each found by one comparison and an ``argmax``, which
+    stops at the first match; that is several times faster than the stable sort of every
+    row that ``np.unique(codes, return_index=True)`` takes, which gives the same rows.
+    """
+    if count > FIRST_BY_SEARCH:
+        return np.unique(codes, return_index=True)[1]
+    return np.array([int(np.argmax(codes == c)) for c in range(count)], dtype=np.intp)
+
+
 def _row_codes(codes, text, ordered):
     """Survey codes from factorized keys: terms by first appearance, phases in time order."""
-    firsts = np.unique(codes[1], return_index=True)[1]
+    firsts = _first_rows(codes[1], len(text[1]))
     term_rank = np.empty(firsts.size, dtype=np.intp)
     term_rank[np.argsort(firsts, kind="stable")] = np.arange(firsts.size)
     position = {name: j for j, name in enumerate(ordered)}
@@ -481,7 +497,7 @@ def survey_from_arrays(student, term, phase, items, scores, item_map, *, phases=
         codes = {"student": np.unique(student, return_inverse=True)[1].ravel(),
                  "term": _codes(term, terms), "phase": _codes(phase, ordered)}
     else:
-        firsts = np.unique(codes["term"], return_index=True)[1]
+        firsts = _first_rows(codes["term"], int(codes["term"].max(initial=-1)) + 1)
         terms = [str(term[i]) for i in firsts]
     return Survey(student, term, phase, list(items), scores, item_map, ordered, terms, path,
                   tuple(float(v) for v in scale), notes, codes=codes, answers=answers)

@@ -113,6 +113,43 @@ def test_random_files_read_the_same_by_both_paths(tmp_path):
     assert 60 < quick < 300                  # both paths were exercised
 
 
+@pytest.mark.parametrize("chunk", [40, 97, 256])
+def test_chunks_of_any_size_read_the_same(tmp_path, monkeypatch, chunk):
+    # the fast reader takes whole lines a chunk at a time: chunks of a line or less and
+    # of a few lines, ending anywhere, read what one chunk of the whole file reads
+    import assessment.digits as digits_module
+
+    rng = np.random.default_rng(chunk)
+    paths = [tmp_path / f"s{k}.csv" for k in range(60)]
+    for path in paths:
+        _random_file(rng, path)
+    whole = [outcome(path, True) for path in paths]
+    monkeypatch.setattr(digits_module, "_CHUNK", chunk)
+    quick = 0
+    for path, (a, sa, q) in zip(paths, whole):
+        quick += assert_same(path)
+        b, sb, r = outcome(path, True)
+        assert q == r
+        if isinstance(a, str):
+            assert a == b
+            continue
+        assert [x.tolist() for x in a.columns] == [y.tolist() for y in b.columns]
+        np.testing.assert_array_equal(sa, sb)
+    assert quick > 10
+
+
+@pytest.mark.parametrize("pair", [b";3", b",/", b",:", b".3", b"3,"])
+def test_every_kind_of_bad_answer_pair_leaves_the_fast_path(tmp_path, pair):
+    # a tail is delimiter-digit pairs, checked at once as 16-bit words less ",0": another
+    # mark, a byte just below "0" or just above "9", or the two swapped each come out above 9
+    survey, _ = _survey(tmp_path)
+    lines = survey.read_bytes().split(b"\n")
+    lines[30] = lines[30][:-4] + pair + lines[30][-2:]
+    survey.write_bytes(b"\n".join(lines))
+    # the careful reader reads it (or names the row of the wrong length), as the fast one
+    assert assert_same(survey) is False
+
+
 def _survey(tmp_path, bad=None):
     """A 200-row survey in the fast layout, with ``bad`` = (row index, column, cell)."""
     rng = np.random.default_rng(4)

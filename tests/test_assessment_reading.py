@@ -91,6 +91,19 @@ def test_factorize_agrees_with_numpy_unique(distinct, width, ordered):
     assert codes.tolist() == inverse.ravel().tolist()
 
 
+@pytest.mark.parametrize("prefix", [b"", b"student-0000"])     # one word a cell, or two
+def test_factorize_finds_a_value_absent_from_the_first_rows(prefix):
+    # neither in long runs nor only values of the first rows: the look-up among those
+    # values misses "mid" (first on row 6000), and the column is sorted as np.unique would
+    rng = np.random.default_rng(3)
+    column = np.array([prefix + b"pre", prefix + b"post"])[rng.integers(0, 2, 9000)]
+    column[6000::7] = prefix + b"mid"
+    codes, cells = factorize(column)
+    uniq, inverse = np.unique(column, return_inverse=True)
+    assert cells.tolist() == uniq.tolist() and len(cells) == 3
+    assert codes.tolist() == inverse.ravel().tolist()
+
+
 def test_text_answers_na_marks_and_decimal_numbers(tmp_path):
     text = ("student_id,term,phase,Q1,Q2,Q3\n"
             "a,T,pre,Strongly Disagree,N/A,3\na,T,post,AGREE,-,4.0\n"

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from assessment.analysis import analyze
-from assessment.survey import load_items, load_survey
+from assessment.survey import _first_rows, load_items, load_survey
 
 ITEMS = "item,goal\nQ1,A\nQ2,A\nQ3,B\n"
 GOOD = ("student_id,term,phase,Q1,Q2,Q3\n"
@@ -116,3 +116,12 @@ def test_not_utf8_is_clear(files):
     s, i = files(GOOD.replace("s1", "sé"), encoding="latin-1")
     with pytest.raises(ValueError, match="not UTF-8"):
         load_survey(s, i)
+
+
+@pytest.mark.parametrize("count", [1, 3, 64, 65, 400])
+def test_first_rows_agree_with_numpy_unique(count):
+    # up to 64 codes each is searched for (argmax of a comparison), above they are sorted
+    rng = np.random.default_rng(count)
+    codes = rng.permutation(np.repeat(np.arange(count), 7000 // count + 1))
+    expected = [int(np.flatnonzero(codes == c)[0]) for c in range(count)]
+    assert _first_rows(codes, count).tolist() == expected
