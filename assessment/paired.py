@@ -91,7 +91,7 @@ def _groups(survey):
     Students are numbered by the survey's student codes, so within a term the groups are in
     the order of ``np.unique`` of the ids, as the term's students always were.
     """
-    n_rows = survey.student.shape[0]
+    n_rows = survey.codes["student"].shape[0]
     n_ids = int(survey.codes["student"].max()) + 1 if n_rows else 0
     key = survey.codes["term"].astype(np.int64) * n_ids + survey.codes["student"]
     size = len(survey.terms) * n_ids
@@ -336,7 +336,7 @@ def goal_scores(survey, *, pooled=True, keep_items=False, item_sums=True):
         # Fortran-ordered, and each phase's scores of a goal are contiguous
         cube = np.full((len(goals), k, n), np.nan, dtype=row_sums.dtype)
         present = np.zeros((k, n), dtype=bool)
-        ids = np.empty(n, dtype=survey.student.dtype)
+        who = np.empty(n, dtype=np.intp)        # student codes: ids made once, below
         blocks = []
         for j in range(k):
             b = t * k + j
@@ -345,9 +345,10 @@ def goal_scores(survey, *, pooled=True, keep_items=False, item_sums=True):
             present[j, loc] = True
             for g in range(len(goals)):       # 1-D gathers: twice as fast as one 2-D
                 cube[g, j, loc] = row_sums[g, rows]
-            ids[loc] = survey.student[rows]
+            who[loc] = survey.codes["student"][rows]
             blocks.append((as_slice(rows), loc))
         complete = present.all(0)
+        ids = survey.student_names[who]
         for g, (goal, span) in enumerate(zip(goals, spans)):
             answered_each = ~np.isnan(cube[g])
             answered = answered_each.all(0)

@@ -62,7 +62,8 @@ class Survey:
     Attributes
     ----------
     student, term, phase : numpy.ndarray of str
-        Keys of each row.
+        Keys of each row (properties: made from ``codes`` when first asked for, if the
+        survey was read from a file).
     items : list of str
         Item names, the columns of ``scores``.
     scores : numpy.ndarray of float, shape (rows, items)
@@ -82,9 +83,9 @@ class Survey:
         What loading noticed (BOM, delimiter, layout), for the report.
     """
 
-    student: np.ndarray
-    term: np.ndarray
-    phase: np.ndarray
+    _student: np.ndarray
+    _term: np.ndarray
+    _phase: np.ndarray
     items: list
     _scores: np.ndarray
     item_map: ItemMap
@@ -111,6 +112,8 @@ class Survey:
     """The answers as ``uint8`` integers, shape (rows, items), when each is an integer and
     none is missing (a Likert file read by the fast reader), else ``None``: goal scores and
     item sums are then integer sums, exact, without a float matrix eight times the size."""
+    student_names: np.ndarray = field(default=None, repr=False)
+    """The distinct student ids, sorted: ``codes["student"]`` indexes them."""
 
     @property
     def scores(self):
@@ -119,6 +122,27 @@ class Survey:
         if self._scores is None:
             self._scores = self.answers.astype(float)
         return self._scores
+
+    @property
+    def student(self):
+        """The ``student_id`` of each row (an array of str)."""
+        if self._student is None:
+            self._student = self.student_names[self.codes["student"]]
+        return self._student
+
+    @property
+    def term(self):
+        """The term of each row (an array of str)."""
+        if self._term is None:
+            self._term = np.array(self.terms, dtype=str)[self.codes["term"]]
+        return self._term
+
+    @property
+    def phase(self):
+        """The phase of each row (an array of str)."""
+        if self._phase is None:
+            self._phase = np.array(self.phases, dtype=str)[self.codes["phase"]]
+        return self._phase
 
 
 def load_items(path):
@@ -253,8 +277,12 @@ DUPLICATES = ("error", "first", "last")
 """What ``load_survey(duplicates=...)`` does with a repeated student x term x phase."""
 
 
-def _resolve_duplicates(codes, files, lines, student, term, phase, paths, duplicates):
+def _resolve_duplicates(codes, files, lines, text, paths, duplicates):
     """Rows to keep and the dropped rows' descriptions; raise for ``"error"``."""
+
+    def key_of(r):                                 # student, term and phase of row r
+        return [str(t[c[r]]) for t, c in zip(text, codes)]
+
     key = (codes[0] * (codes[1].max() + 1) + codes[1]) * (codes[2].max() + 1) + codes[2]
     if int(key.max()) < 16 * key.size + 1024 and np.bincount(key).max() < 2:
         return None, []                            # counted, not sorted: no repeat
@@ -268,17 +296,17 @@ def _resolve_duplicates(codes, files, lines, student, term, phase, paths, duplic
         first = f"row {int(lines[a])}" + ("" if files[a] == files[b]
                                           else f" of {paths[files[a]]}")
         raise InputError(where(paths[files[b]], int(lines[b]), "student_id")
-                         + f"{_describe((student[b], term[b], phase[b]))} is repeated (first "
+                         + f"{_describe(key_of(b))} is repeated (first "
                          f"on {first}; --duplicates first|last keeps one)")
     start = np.concatenate([[True], ~same])       # first of each run of equal keys
     stop = np.concatenate([~same, [True]])        # last of each run
     kept = order[start if duplicates == "first" else stop]
     keep = np.zeros(key.size, dtype=bool)
     keep[kept] = True
-    dropped = [(str(student[r]), str(term[r]),
+    dropped = [(student, term,
                 f"row {int(lines[r])} of {paths[files[r]]} dropped: same student, term and "
-                f"phase {str(phase[r])!r} as a kept row (--duplicates {duplicates})")
-               for r in np.flatnonzero(~keep).tolist()]
+                f"phase {phase!r} as a kept row (--duplicates {duplicates})")
+               for r in np.flatnonzero(~keep).tolist() for student, term, phase in [key_of(r)]]
     return keep, dropped
 
 
@@ -376,21 +404,19 @@ a label of the 5-point agreement or frequency scales; give --labels FILE (column
     lines = np.concatenate([part[3] for part in parts])
     codes, distinct = zip(*(factorize(k) for k in keys))
     text = [decode(d) for d in distinct]
-    student, term_, phase_ = (t[c] for t, c in zip(text, codes))
-    keep, dropped = _resolve_duplicates(codes, files, lines, student, term_, phase_, paths,
-                                        duplicates)
+    keep, dropped = _resolve_duplicates(codes, files, lines, text, paths, duplicates)
     if keep is not None:
-        scores, student, term_, phase_, files, lines = (
-            a[keep] for a in (scores, student, term_, phase_, files, lines))
+        scores, files, lines = (a[keep] for a in (scores, files, lines))
         codes = [c[keep] for c in codes]
         notes.append(f"{len(dropped)} repeated row(s) dropped (--duplicates {duplicates}); "
                      "listed with the excluded students")
     first_seen = _first_rows(codes[2], len(text[2]))
     found = [str(text[2][codes[2][i]]) for i in np.sort(first_seen)]
     ordered = order_phases(found, phases, path=", ".join(paths))
-    survey = survey_from_arrays(student, term_, phase_, names, scores, item_map,
-                                phases=ordered, path=", ".join(paths), scale=scale,
-                                codes=_row_codes(codes, text, ordered))
+    row_codes, terms = _row_codes(codes, text, ordered)
+    survey = survey_from_arrays(None, None, None, names, scores, item_map, phases=ordered,
+                                path=", ".join(paths), scale=scale, codes=row_codes,
+                                keys=(text[0], terms))
     survey.notes[:0] = notes
     survey.dropped = dropped
     survey.row_file, survey.row_line, survey.files = files, lines, paths
@@ -414,17 +440,20 @@ def _first_rows(codes, count):
 
 
 def _row_codes(codes, text, ordered):
-    """Survey codes from factorized keys: terms by first appearance, phases in time order."""
+    """Survey codes from factorized keys (terms by first appearance, phases in time order),
+    and the terms in that order."""
     firsts = _first_rows(codes[1], len(text[1]))
+    by_appearance = np.argsort(firsts, kind="stable")
     term_rank = np.empty(firsts.size, dtype=np.intp)
-    term_rank[np.argsort(firsts, kind="stable")] = np.arange(firsts.size)
+    term_rank[by_appearance] = np.arange(firsts.size)
     position = {name: j for j, name in enumerate(ordered)}
     phase_rank = np.array([position[str(name)] for name in text[2]], dtype=np.intp)
-    return {"student": codes[0], "term": term_rank[codes[1]], "phase": phase_rank[codes[2]]}
+    return ({"student": codes[0], "term": term_rank[codes[1]], "phase": phase_rank[codes[2]]},
+            [str(text[1][c]) for c in by_appearance])
 
 
 def survey_from_arrays(student, term, phase, items, scores, item_map, *, phases=None,
-                       path="<arrays>", scale=(1, 5), codes=None):
+                       path="<arrays>", scale=(1, 5), codes=None, keys=None):
     """Build a :class:`Survey` from arrays already in memory (no file).
 
     Parameters
@@ -447,6 +476,10 @@ def survey_from_arrays(student, term, phase, items, scores, item_map, *, phases=
     codes : dict, optional
         ``{"student", "term", "phase"}`` integer codes of the rows, as :attr:`Survey.codes`
         (:func:`load_survey` has them already); default: computed here.
+    keys : tuple, optional
+        ``(student_names, terms)``, the sorted distinct ids and the terms in order that
+        ``codes`` index, given with ``codes`` instead of ``student``, ``term`` and ``phase``
+        (then ``None``): the per-row arrays are made from the codes only if asked for.
 
     Returns
     -------
@@ -469,7 +502,8 @@ def survey_from_arrays(student, term, phase, items, scores, item_map, *, phases=
     """
     if not isinstance(item_map, ItemMap):
         item_map = ItemMap(dict(item_map))
-    student, term, phase = (np.asarray(a, dtype=str) for a in (student, term, phase))
+    if keys is None:
+        student, term, phase = (np.asarray(a, dtype=str) for a in (student, term, phase))
     answers = scores if isinstance(scores, np.ndarray) and scores.dtype == np.uint8 else None
     scores = None if answers is not None else np.asarray(scores, dtype=float)
     notes = []
@@ -492,15 +526,20 @@ def survey_from_arrays(student, term, phase, items, scores, item_map, *, phases=
             where(path, column="phase")
             + f"need at least two phases (e.g. pre and post); found {', '.join(ordered)}"
         )
-    if codes is None:
+    if keys is not None:
+        names, terms = keys
+    elif codes is None:
         terms = list(dict.fromkeys(term.tolist()))
-        codes = {"student": np.unique(student, return_inverse=True)[1].ravel(),
-                 "term": _codes(term, terms), "phase": _codes(phase, ordered)}
+        names, inverse = np.unique(student, return_inverse=True)
+        codes = {"student": inverse.ravel(), "term": _codes(term, terms),
+                 "phase": _codes(phase, ordered)}
     else:
         firsts = _first_rows(codes["term"], int(codes["term"].max(initial=-1)) + 1)
         terms = [str(term[i]) for i in firsts]
+        names = np.unique(student)
     return Survey(student, term, phase, list(items), scores, item_map, ordered, terms, path,
-                  tuple(float(v) for v in scale), notes, codes=codes, answers=answers)
+                  tuple(float(v) for v in scale), notes, codes=codes, answers=answers,
+                  student_names=names)
 
 
 def _codes(values, names):
