@@ -124,17 +124,17 @@ def _line_bounds(buf, pos, stop, end):
     return begins, ends
 
 
-def _answers(buf, ends, delimiter, tail, values):
-    """Each line's tail of delimiter-digit pairs into ``tail`` (its bytes) and the digits'
-    values into ``values``; False if a tail is not such pairs.
+def _answers(buf, ends, delimiter, values):
+    """The values of each line's tail of delimiter-digit pairs into ``values``; False if a
+    tail is not such pairs.
 
     Read as a big-endian 16-bit word, a pair is ``256 * delimiter + digit``: less the pair of
     the delimiter and ``"0"``, it is the digit's value, 0 to 9, and any other pair (another
     mark, a byte that is not a digit) comes out above 9 (modulo 2**16), so that one maximum
     checks every pair.
     """
-    width = tail.dtype.itemsize
-    tail[...] = _every_window(buf, width)[ends - width]    # (np.take's out= copies buf)
+    width = 2 * values.shape[1]
+    tail = _every_window(buf, width)[ends - width]
     digits = np.subtract(tail.view(">u2").reshape(values.shape), 256 * delimiter + _ZERO,
                          dtype=np.uint16)
     if int(digits.max()) > 9:
@@ -201,9 +201,9 @@ def scan_digits(data, start, ncols, delimiter, first_line):
     Notes
     -----
     The body is read a chunk of whole lines (:data:`_CHUNK` bytes) at a time, so that each
-    step works in the cache; the tails and the answers' values go straight into arrays
-    made once for the whole file (sized for the most lines it could hold; pages never
-    written cost no memory).
+    step works in the cache; the answers' values go straight into one array made for the
+    whole file (sized for the most lines it could hold; pages never written cost no
+    memory).
 
     Examples
     --------
@@ -226,7 +226,6 @@ def scan_digits(data, start, ncols, delimiter, first_line):
     p = ncols - q
     buf = np.frombuffer(data, dtype=np.uint8, count=end)
     most = (end - start) // (2 * q + 1) + 1          # a line holds at least its tail
-    tails = np.empty(most, dtype=f"V{2 * q}")
     values = np.empty((most, q), dtype=np.uint8)
     parts = [[] for _ in range(p)]
     pos, n = start, 0
@@ -240,7 +239,7 @@ def scan_digits(data, start, ncols, delimiter, first_line):
         if int(key_length.min()) < 0:
             return None
         m = ends.size
-        if not _answers(buf, ends, delimiter, tails[n:n + m], values[n:n + m]):
+        if not _answers(buf, ends, delimiter, values[n:n + m]):
             return None
         cells = _keys(buf, begins, key_length, p, delimiter)
         if cells is None:
@@ -249,8 +248,9 @@ def scan_digits(data, start, ncols, delimiter, first_line):
             part.append(column)
         n += m
         pos = stop
-    tail = tails[:n].view(np.uint8).reshape(n, 2 * q)
+    values = values[:n]
+    digits = values + np.uint8(_ZERO)                # the answers' cells, as text
     columns = [np.concatenate(part) for part in parts]
-    columns += [tail[:, 2 * j + 1].view("S1") for j in range(q)]
+    columns += [digits[:, j].view("S1") for j in range(q)]
     lines = first_line + np.arange(n, dtype=np.int64)
-    return columns, lines, (p, values[:n])
+    return columns, lines, (p, values)
