@@ -8,6 +8,7 @@ bars, horizontal lines, tick labels and a title, and the figure is serialised by
 """
 
 import html
+import re
 
 import numpy as np
 
@@ -24,6 +25,19 @@ _TITLE = 30                             # [px] above the panels for the figure t
 def _num(value):
     """A coordinate as short text (two decimals are finer than a pixel)."""
     return f"{value:.2f}".rstrip("0").rstrip(".")
+
+
+_NO_DECIMALS = re.compile(r'\.00"')
+_ONE_DECIMAL = re.compile(r'(\.[0-9])0"')
+
+
+def _quoted_nums(template, values):
+    """``template`` (with ``%.2f`` in quotes) filled with ``values`` and repeated: the text
+    :func:`_num` gives each value, made by one formatting and two substitutions instead of
+    a call per value (thousands of points per figure)."""
+    per = template.count("%.2f")
+    text = (template * (len(values) // per)) % tuple(values)
+    return _ONE_DECIMAL.sub(r'\1"', _NO_DECIMALS.sub('"', text))
 
 
 class Panel:
@@ -94,9 +108,10 @@ class Panel:
         ok = np.isfinite(x) & np.isfinite(y)
         cx, cy = self.px(x[ok]), self.py(y[ok])
         style = f' fill-opacity="{opacity:g}"' if opacity < 1 else ""
-        self.parts.append(f'<g fill="{color}"{style}>' + "".join(
-            f'<circle cx="{_num(a)}" cy="{_num(b)}" r="{radius:g}"/>'
-            for a, b in zip(cx.tolist(), cy.tolist())) + "</g>")
+        xy = np.empty(2 * cx.size)
+        xy[0::2], xy[1::2] = cx, cy
+        circles = _quoted_nums(f'<circle cx="%.2f" cy="%.2f" r="{radius:g}"/>', xy.tolist())
+        self.parts.append(f'<g fill="{color}"{style}>' + circles + "</g>")
 
     def errorbars(self, x, y, half, *, color, cap=4.0):
         """Draw ``y ± half`` as vertical bars with caps, and a marker at ``y``.

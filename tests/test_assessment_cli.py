@@ -158,3 +158,18 @@ def test_three_phases_show_the_greenhouse_geisser_p_and_pairwise(tmp_path):
         ("week 1", "WEEK 6"), ("week 1", "Week 12"), ("WEEK 6", "Week 12")]
     assert "G F (p; p_GG)" in (tmp_path / "o" / "f_tests.md").read_text()
     assert "## Pairwise comparisons (Holm)" in (tmp_path / "o" / "report.md").read_text()
+
+
+def test_points_text_is_each_coordinate_as_num_writes_it():
+    # the points of a figure are formatted at once (one %-format, two substitutions): the
+    # same text as a call of _num per value, also for values that round to .x0 or .00
+    import numpy as np
+
+    from assessment.svg import _num, _quoted_nums
+
+    rng = np.random.default_rng(1)
+    values = np.concatenate([rng.uniform(-600, 600, 5000), np.round(rng.uniform(0, 600, 500), 1),
+                             np.arange(-20.0, 600.0), [0.0, -0.0, 0.004, 0.005, 99.995, 1e-9]])
+    expected = "".join(f'<circle cx="{_num(a)}" cy="{_num(b)}" r="1.6"/>'
+                       for a, b in zip(values[0::2].tolist(), values[1::2].tolist()))
+    assert _quoted_nums('<circle cx="%.2f" cy="%.2f" r="1.6"/>', values.tolist()) == expected
