@@ -22,6 +22,11 @@ in each round: the interpreter alone, the third-party imports the report needs, 
 own modules imported (nothing run), reading the file and one numpy pass over its bytes, and
 ``pandas.read_csv`` of the file alone (its C reader).
 
+The report's modules are byte-compiled before any clock starts (``compileall``), as ``pip
+install`` does and as pandas and pingouin are: a Python run with ``PYTHONDONTWRITEBYTECODE``
+(some CI and sandbox environments set it) would otherwise compile assessment's sources in every
+run, about 0.1 s of CPU that an installed package never pays.
+
 Each side runs ``--repeat`` times, alternating (ours, baseline, ours, …), so that a shared
 machine's load falls on both alike; wall time, CPU time (user + system of the child) and peak
 resident memory of every run are recorded (``os.wait4``), and F of every term × goal of the
@@ -31,6 +36,7 @@ Run: ``.venv/bin/python benchmarks/bench_assessment.py [--students N] [--terms T
 """
 
 import argparse
+import compileall
 import json
 import os
 import platform
@@ -214,6 +220,7 @@ def main(argv=None):
     import pandas
     import pingouin
 
+    compileall.compile_dir(ROOT / "assessment", quiet=1)
     with tempfile.TemporaryDirectory() as tmp:
         survey = Path(tmp) / "survey.csv"
         write_survey(survey, args.students, args.terms)
