@@ -7,7 +7,7 @@ a survey of millions of rows is read once.
 
 import numpy as np
 
-from .paired import as_slice, block_totals
+from .paired import as_slice, block_rows, block_totals
 
 __all__ = ["item_table"]
 
@@ -35,7 +35,6 @@ def item_table(survey):
     [['T', 'G', 'Q1', '2.50 (0.71)', '4.50 (0.71)', '2', '2']]
     """
     k, n_terms = len(survey.phases), len(survey.terms)
-    label = survey.codes["term"] * k + survey.codes["phase"]
     column = {item: j for j, item in enumerate(survey.items)}
     header = (["Term", "Goal", "Item"] + [f"{p} M (SD)" for p in survey.phases]
               + [f"n {p}" for p in survey.phases])
@@ -44,8 +43,7 @@ def item_table(survey):
     sd = np.full((n_terms, k, len(column)), np.nan)
     # a term x phase block at a time: whole rows gathered (a column of the row-major score
     # matrix would stride through all of it once per item)
-    order = np.argsort(label, kind="stable")
-    bounds = np.concatenate([[0], np.cumsum(np.bincount(label, minlength=n_terms * k))])
+    order, bounds = block_rows(survey)
     for b in range(n_terms * k):
         rows = as_slice(order[bounds[b]:bounds[b + 1]])
         size = int(bounds[b + 1] - bounds[b])

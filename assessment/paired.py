@@ -13,8 +13,8 @@ import numpy as np
 
 from .counted import PairCounts, pair_counts
 
-__all__ = ["GoalScores", "goal_scores", "POOLED", "as_slice", "block_totals", "answer_matrix",
-           "column_sums"]
+__all__ = ["GoalScores", "goal_scores", "POOLED", "as_slice", "block_rows", "block_totals",
+           "answer_matrix", "column_sums"]
 
 log = logging.getLogger(__name__)
 
@@ -158,6 +158,33 @@ def _row_goal_sums(scores, goal_columns):
     starts = flat[0] + np.concatenate([[0], np.cumsum(sizes)[:-1]])
     view = scores[:, flat[0]:flat[-1] + 1]
     return np.add.reduceat(view, starts - flat[0], axis=1).T
+
+
+def block_rows(survey):
+    """The rows of every term × phase block of a survey.
+
+    Parameters
+    ----------
+    survey : Survey
+        The answers; the result is kept in ``survey.block_rows`` (computed once for the goal
+        scores and the item table alike).
+
+    Returns
+    -------
+    order : numpy.ndarray of intp
+        Row numbers, block by block, each block's rows in file order.
+    bounds : numpy.ndarray of int
+        Block ``b = term * k + phase`` (codes of ``survey.codes``, k phases) holds the rows
+        ``order[bounds[b]:bounds[b + 1]]``.
+    """
+    if survey.block_rows is None:
+        k, n_terms = len(survey.phases), len(survey.terms)
+        label = (survey.codes["term"] * k + survey.codes["phase"]).astype(
+            np.int16 if n_terms * k < 2**15 else np.int64)
+        order = np.argsort(label, kind="stable")          # radix sort for small ints
+        bounds = np.concatenate([[0], np.cumsum(np.bincount(label, minlength=n_terms * k))])
+        survey.block_rows = order, bounds
+    return survey.block_rows
 
 
 def block_totals(survey, rows, block):
@@ -322,10 +349,7 @@ def goal_scores(survey, *, pooled=True, keep_items=False, item_sums=True):
     scores = answer_matrix(survey)
     group, group_term = _groups(survey)
     row_sums = _row_goal_sums(scores, list(goals.values()))
-    label = (survey.codes["term"] * k + survey.codes["phase"]).astype(
-        np.int16 if n_terms * k < 2**15 else np.int64)
-    order = np.argsort(label, kind="stable")              # radix sort for small ints
-    block_bounds = np.concatenate([[0], np.cumsum(np.bincount(label, minlength=n_terms * k))])
+    order, block_bounds = block_rows(survey)
     term_bounds = np.searchsorted(group_term, np.arange(n_terms + 1))
     # integer answers, two phases: the statistics from the counts of each pair of scores
     levels = (int(scores.max(initial=0)) if scores.dtype == np.uint8 and k == 2 else None)

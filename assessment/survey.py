@@ -105,6 +105,9 @@ class Survey:
     """Index in ``files`` of each row (``None`` for arrays)."""
     row_line: np.ndarray = None
     """File line of each row (``None`` for arrays)."""
+    block_rows: tuple = field(default=None, repr=False)
+    """The rows of each term × phase block, kept by :func:`assessment.paired.block_rows`
+    once computed."""
     block_sums: dict = field(default_factory=dict, repr=False)
     """Per-item sums and sums of squares of each term × phase block, kept by
     :func:`assessment.paired.block_totals` once computed."""
