@@ -364,13 +364,14 @@ def goal_scores(survey, *, pooled=True, keep_items=False, item_sums=True):
         blocks = []
         for j in range(k):
             b = t * k + j
-            rows = order[block_bounds[b]:block_bounds[b + 1]]
+            # evenly spaced rows (a file sorted by term and student) are read as views
+            rows = as_slice(order[block_bounds[b]:block_bounds[b + 1]])
             loc = group[rows] - g0
             present[j, loc] = True
             for g in range(len(goals)):       # 1-D gathers: twice as fast as one 2-D
                 cube[g, j, loc] = row_sums[g, rows]
             who[loc] = survey.codes["student"][rows]
-            blocks.append((as_slice(rows), loc))
+            blocks.append((rows, loc))
         complete = present.all(0)
         ids = survey.student_names[who]
         for g, (goal, span) in enumerate(zip(goals, spans)):
