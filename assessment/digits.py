@@ -75,7 +75,8 @@ def _cells(buf, begins, bounds, j):
     if width == 0:
         return np.zeros(begins.size, dtype="S1")
     rows = _windows(buf, begins + start, width)
-    _blank_past(rows, lengths)
+    if int(lengths.min()) < width:             # (cells all as wide need no blanking)
+        _blank_past(rows, lengths)
     return rows.view(f"S{width}").ravel()
 
 
