@@ -201,7 +201,7 @@ def scan_digits(data, start, ncols, delimiter, first_line):
 
     Notes
     -----
-    The body is read a chunk of whole lines (:data:`_CHUNK` bytes) at a time, so that each
+    The body is read a chunk of whole lines (``_CHUNK`` bytes) at a time, so that each
     step works in the cache; the answers' values go straight into one array made for the
     whole file (sized for the most lines it could hold; pages never written cost no
     memory).

@@ -427,7 +427,7 @@ a label of the 5-point agreement or frequency scales; give --labels FILE (column
 
 
 FIRST_BY_SEARCH = 64
-"""Codes up to which :func:`_first_rows` searches for each instead of sorting them."""
+"""Codes up to which ``_first_rows`` searches for each instead of sorting them."""
 
 
 def _first_rows(codes, count):

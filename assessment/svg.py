@@ -33,7 +33,7 @@ _ONE_DECIMAL = re.compile(r'(\.[0-9])0"')
 
 def _quoted_nums(template, values):
     """``template`` (with ``%.2f`` in quotes) filled with ``values`` and repeated: the text
-    :func:`_num` gives each value, made by one formatting and two substitutions instead of
+    ``_num`` gives each value, made by one formatting and two substitutions instead of
     a call per value (thousands of points per figure)."""
     per = template.count("%.2f")
     text = (template * (len(values) // per)) % tuple(values)
