@@ -320,7 +320,8 @@ def _skip_qualtrics(header, rows, lines, path, notes):
 
 def _content(name):
     """The bytes of file ``name``: mapped into memory (``mmap``, read-only) rather than
-    copied, except for an empty file (which cannot be mapped).
+    copied, except where it cannot be mapped: an empty file, a pipe (``<(...)``,
+    ``/dev/stdin``), a special file; those are read.
 
     A mapping shares the system's cached pages of the file: no copy of the file and none of
     the page faults of a fresh buffer its size (about 0.1 s of CPU for 100 MB). The result
@@ -329,7 +330,7 @@ def _content(name):
     with open(name, "rb") as handle:
         try:
             return mmap.mmap(handle.fileno(), 0, access=mmap.ACCESS_READ)
-        except ValueError:               # an empty file
+        except (ValueError, OSError):    # empty (ValueError), a pipe or a device (OSError)
             return handle.read()
 
 

@@ -49,6 +49,27 @@ def test_unquoted_and_quoted_files_read_the_same(tmp_path, monkeypatch):
     assert a.columns[0][0] == b"s0"                        # cells stripped
 
 
+def test_a_pipe_reads_as_the_file_does(tmp_path):
+    # a pipe cannot be mapped (assessment report <(unzip -p export.zip) reads one)
+    import os
+    import threading
+    survey = "student_id,term,phase,Q1,Q2,Q3\n" + "".join(
+        f"s{k},T1,{phase},{k % 5 + 1},{(k + 2) % 5 + 1},\n" for k in range(40) for phase in ("pre", "post"))
+    path, _ = write(tmp_path, survey)
+    pipe = tmp_path / "pipe"
+    os.mkfifo(pipe)
+    writer = threading.Thread(target=lambda: pipe.write_text(survey, newline=""))
+    writer.start()
+    try:
+        a = read_table(pipe)
+    finally:
+        writer.join(timeout=10)
+    b = read_table(path)
+    assert a.header == b.header and a.lines.tolist() == b.lines.tolist()
+    for x, y in zip(a.columns, b.columns):
+        assert x.tolist() == y.tolist()
+
+
 def test_row_with_wrong_cell_count_is_named(tmp_path):
     s, _ = write(tmp_path, "student_id,term,phase,Q1\na,T,pre,1\na,T,post\n")
     with pytest.raises(ValueError, match=r"survey.csv, row 3: 3 cells but the header has 4"):
