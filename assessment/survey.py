@@ -116,7 +116,7 @@ class Survey:
     none is missing (a Likert file read by the fast reader), else ``None``: goal scores and
     item sums are then integer sums, exact, without a float matrix eight times the size."""
     student_names: np.ndarray = field(default=None, repr=False)
-    """The distinct student ids, sorted: ``codes["student"]`` indexes them."""
+    """The distinct student ids in sorted order, which ``codes["student"]`` indexes."""
 
     @property
     def scores(self):
