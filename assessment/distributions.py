@@ -46,7 +46,7 @@ from statistics import NormalDist
 import numpy as np
 
 __all__ = ["ndtr", "chi2_sf", "f_sf", "f_ppf", "t_cdf", "t_ppf", "nct_cdf", "nct_cdf_slope",
-           "elementwise"]
+           "NctMixture", "elementwise"]
 
 _HALF_LOG_2PI = 0.5 * math.log(2 * math.pi)
 _EPS = 1e-16            # relative change at which a series or continued fraction has converged
@@ -491,50 +491,116 @@ def nct_cdf_slope(nu, lam, t):
     Returns
     -------
     tuple of float
-        :math:`P(T_{\nu,\lambda} \le t)` and :math:`\partial P / \partial \lambda` (< 0),
-        the latter from :math:`\partial P_i/\partial\lambda = \lambda (P_{i-1} - P_i)`,
-        :math:`\partial Q_i/\partial\lambda = \lambda (Q_{i-1}\, i/(i + \frac12) - Q_i)`.
+        :math:`P(T_{\nu,\lambda} \le t)` and :math:`\partial P / \partial \lambda` (< 0)
+        (:meth:`NctMixture.cdf_slope`; for many λ at one t, keep a :class:`NctMixture`).
     """
-    if t < 0:       # P(t; λ) = 1 − P(−t; −λ): the same slope
-        value, slope = nct_cdf_slope(nu, -lam, -t)
-        return 1.0 - value, slope
-    base, base_slope = ndtr(-lam), -math.exp(-lam * lam / 2) / math.sqrt(2 * math.pi)
-    if t == 0:
-        return base, base_slope
-    x, y = t * t / (nu + t * t), nu / (nu + t * t)
-    m = lam * lam / 2
-    mode = math.floor(m)
-    width = math.ceil(10 * math.sqrt(m) + 10)
-    i = np.arange(max(0, mode - width), mode + width + 1, dtype=float)
-    k = mode - int(i[0])                                   # the mode's position in i
-    # Poisson weights outwards from the mode: P_{i+1} = P_i m/(i+1), Q_{i+1} = Q_i m/(i+3/2)
-    log_p = -m if mode == 0 else (-mode * _rlog1((m - mode) / mode)
-                                  - 0.5 * math.log(2 * math.pi * mode) - _stirling_rest(mode))
-    weights = []
-    for log_mode, shift in ((log_p, 1.0), (log_p - _lgamma_ratio(mode + 1, 0.5), 1.5)):
-        w = np.empty_like(i)
-        w[k] = math.exp(log_mode)
-        w[k + 1:] = w[k] * np.cumprod(m / (i[k:-1] + shift))
-        w[:k] = (w[k] * np.cumprod((i[k - 1::-1] + shift) / m))[::-1] if k else w[:k]
-        weights.append(w)
-    b = nu / 2
-    sums = []
-    for a in (i + 0.5, i + 1.0):
-        # I_x(a_j, b) = I_x(a_0, b) - Σ_{l<j} T_l, T_l = x^a y^b/(a B(a, b)), T_{l+1}/T_l =
-        # x (a + b)/(a + 1)
-        a0 = float(a[0])
-        T = np.empty_like(a)
-        T[0] = math.exp(_log_beta_power(a0, b, x, y)) / a0
-        T[1:] = T[0] * np.cumprod(x * (a[:-1] + b) / (a[:-1] + 1))
-        sums.append(ibeta(a0, b, x, y)[0] - np.concatenate(([0.0], np.cumsum(T[:-1]))))
-    (p, q), (half, whole) = weights, sums
-    p_term, q_term = float(p @ half), float(q @ whole)
-    value = base + 0.5 * (p_term + lam / math.sqrt(2) * q_term)
-    # the weights one index lower (the one below the window is negligible, as the window's
-    # edges are)
-    p_prev = np.concatenate(([0.0], p[:-1]))
-    q_prev = np.concatenate(([0.0], q[:-1])) * i / (i + 0.5)
-    slope = base_slope + 0.5 * (lam * float((p_prev - p) @ half)
-                                + (q_term + lam * lam * float((q_prev - q) @ whole))
-                                / math.sqrt(2))
-    return value, slope
+    return NctMixture(nu, t).cdf_slope(lam)
+
+
+def _window(lam):
+    """Indices ``(start, stop)`` of the sums of :func:`nct_cdf` at noncentrality ``lam``: the
+    mode of the Poisson weights ± 10 of their standard deviations (and 10 more)."""
+    mode = math.floor(lam * lam / 2)
+    width = math.ceil(10 * math.sqrt(lam * lam / 2) + 10)
+    return max(0, mode - width), mode + width + 1
+
+
+class NctMixture:
+    r"""The noncentral t CDF at one (ν, t), for many noncentralities λ.
+
+    The sums of :func:`nct_cdf` weigh the incomplete betas :math:`I_x(i + \frac12,
+    \frac\nu2)` and :math:`I_x(i + 1, \frac\nu2)`, which depend on ν and t alone (x = t²/(ν +
+    t²), the same for −t), by Poisson weights of λ. The betas are computed once, over the
+    indices of every λ asked for so far: the Newton steps of both limits of a confidence
+    interval (:mod:`assessment.intervals`) then compute only the weights anew, and one
+    continued fraction each for the first betas instead of one per step.
+
+    Parameters
+    ----------
+    nu : float
+        Degrees of freedom, > 0.
+    t : float
+        Value.
+    lams : iterable of float, optional
+        Noncentralities whose sums to cover at once (e.g. the ends of the range the limits
+        are looked for in), so that the betas need not be extended later.
+    """
+
+    def __init__(self, nu, t, lams=()):
+        self.nu, self.t = nu, t
+        self._x, self._y = t * t / (nu + t * t), nu / (nu + t * t)
+        self._start, self._betas = 0, None
+        windows = [_window(lam) for lam in lams]
+        if windows:
+            self._betas_over(min(w[0] for w in windows), max(w[1] for w in windows))
+
+    def _betas_over(self, start, stop):
+        """:math:`I_x(i + \\frac12, \\frac\\nu2)` and :math:`I_x(i + 1, \\frac\\nu2)` for
+        ``start <= i < stop``, as views of the kept ones (extended to cover them if need be)."""
+        have = self._start + (self._betas[0].size if self._betas is not None else 0)
+        if self._betas is None or not self._start <= start < stop <= have:
+            lo, hi = (start, stop) if self._betas is None else (min(start, self._start),
+                                                                 max(stop, have))
+            b, x, y = self.nu / 2, self._x, self._y
+            i = np.arange(lo, hi, dtype=float)
+            sums = []
+            for a in (i + 0.5, i + 1.0):
+                # I_x(a_j, b) = I_x(a_0, b) - Σ_{l<j} T_l, T_l = x^a y^b/(a B(a, b)),
+                # T_{l+1}/T_l = x (a + b)/(a + 1)
+                a0 = float(a[0])
+                T = np.empty_like(a)
+                T[0] = math.exp(_log_beta_power(a0, b, x, y)) / a0
+                T[1:] = T[0] * np.cumprod(x * (a[:-1] + b) / (a[:-1] + 1))
+                sums.append(ibeta(a0, b, x, y)[0] - np.concatenate(([0.0], np.cumsum(T[:-1]))))
+            self._start, self._betas = lo, sums
+        first = start - self._start
+        return [s[first:first + stop - start] for s in self._betas]
+
+    def cdf_slope(self, lam):
+        r""":math:`P(T_{\nu,\lambda} \le t)` and its derivative in λ.
+
+        Parameters
+        ----------
+        lam : float
+            Noncentrality parameter.
+
+        Returns
+        -------
+        tuple of float
+            :math:`P` (:func:`nct_cdf`) and :math:`\partial P / \partial \lambda` (< 0),
+            the latter from :math:`\partial P_i/\partial\lambda = \lambda (P_{i-1} - P_i)`,
+            :math:`\partial Q_i/\partial\lambda = \lambda (Q_{i-1}\, i/(i + \frac12) - Q_i)`.
+        """
+        flip = self.t < 0          # P(t; λ) = 1 − P(−t; −λ): the same slope
+        lam = -lam if flip else lam
+        base = ndtr(-lam)
+        base_slope = -math.exp(-lam * lam / 2) / math.sqrt(2 * math.pi)
+        if self.t == 0:
+            return base, base_slope
+        m = lam * lam / 2
+        mode = math.floor(m)
+        start, stop = _window(lam)
+        i = np.arange(start, stop, dtype=float)
+        k = mode - start                                    # the mode's position in i
+        # Poisson weights outwards from the mode: P_{i+1} = P_i m/(i+1), Q_{i+1} = Q_i m/(i+3/2)
+        log_p = -m if mode == 0 else (-mode * _rlog1((m - mode) / mode)
+                                      - 0.5 * math.log(2 * math.pi * mode)
+                                      - _stirling_rest(mode))
+        weights = []
+        for log_mode, shift in ((log_p, 1.0), (log_p - _lgamma_ratio(mode + 1, 0.5), 1.5)):
+            w = np.empty_like(i)
+            w[k] = math.exp(log_mode)
+            w[k + 1:] = w[k] * np.cumprod(m / (i[k:-1] + shift))
+            w[:k] = (w[k] * np.cumprod((i[k - 1::-1] + shift) / m))[::-1] if k else w[:k]
+            weights.append(w)
+        (p, q), (half, whole) = weights, self._betas_over(start, stop)
+        p_term, q_term = float(p @ half), float(q @ whole)
+        value = base + 0.5 * (p_term + lam / math.sqrt(2) * q_term)
+        # the weights one index lower (the one below the window is negligible, as the
+        # window's edges are)
+        p_prev = np.concatenate(([0.0], p[:-1]))
+        q_prev = np.concatenate(([0.0], q[:-1])) * i / (i + 0.5)
+        slope = base_slope + 0.5 * (lam * float((p_prev - p) @ half)
+                                    + (q_term + lam * lam * float((q_prev - q) @ whole))
+                                    / math.sqrt(2))
+        return (1.0 - value, slope) if flip else (value, slope)

@@ -28,7 +28,7 @@ References
 import math
 from statistics import NormalDist
 
-from .distributions import f_ppf, nct_cdf_slope
+from .distributions import NctMixture, f_ppf
 from .errors import InputError
 
 __all__ = ["d_z_interval", "d_av_interval", "feldt_interval"]
@@ -44,22 +44,35 @@ def _check(confidence):
         raise InputError(f"confidence must be within (0, 1); got {confidence!r}")
 
 
-def _ncp(t, df, target):
+_CONVERGED = 1e-14
+"""Newton's error after a step of δ is about :math:`C δ^2`, with C estimated from the last two
+Newton steps as :math:`|δ| / δ_{prev}^2`: below this much of max(1, |λ|), a limit is
+found."""
+
+
+def _start(t, df, target):
+    r"""The λ of the normal approximation of T given λ (mean λ, SD :math:`s = \sqrt{1 +
+    t^2/(2\,df)}`) with P(T <= t) = target, and s."""
+    spread = math.sqrt(1.0 + t * t / (2.0 * df))
+    return t - spread * NormalDist().inv_cdf(target), spread
+
+
+def _ncp(mixture, target, lam, spread):
     r"""The noncentrality λ with P(T_{df, λ} <= t) = target (decreasing in λ).
 
-    Newton steps on :func:`assessment.distributions.nct_cdf_slope` (the CDF and its derivative
-    in λ from the same sums), from the λ of the normal approximation of T given λ (mean λ, SD
-    :math:`s = \sqrt{1 + t^2/(2\,df)}`), each kept inside the bracket found so far (bisecting
-    it otherwise), until a step is below 1e-12 of max(1, |λ|) (the error then is that squared,
-    or the CDF's) or the CDF is within its own
-    error of the target: three or four evaluations a limit, where regula falsi took eight and
-    bisection forty.
+    Newton steps on :meth:`assessment.distributions.NctMixture.cdf_slope` (the CDF and its
+    derivative in λ from the same sums, at the mixture's t and df), from ``lam`` (see
+    :func:`_start`, whose ``spread`` s is the step out of a one-sided bracket), each kept
+    inside the bracket found so far (bisecting it otherwise), until the CDF is within its own
+    error of the target, a step is below 1e-12 of max(1, |λ|), or the error left after the
+    step, estimated from the quadratic convergence of the last two steps,
+    :math:`|δ|^3/δ_{prev}^2`, is below :data:`_CONVERGED` of it: two evaluations a limit,
+    where a step of 1e-12 took three, regula falsi eight and bisection forty.
     """
-    spread = math.sqrt(1.0 + t * t / (2.0 * df))
-    lam = t - spread * NormalDist().inv_cdf(target)
     lo, hi = -math.inf, math.inf
+    previous = 0.0                                # the last Newton step (0: none to go by)
     for _ in range(200):
-        value, slope = nct_cdf_slope(df, lam, t)
+        value, slope = mixture.cdf_slope(lam)
         f = value - target
         if abs(f) <= _CDF_NOISE:                  # as close as the CDF resolves
             return float(lam)
@@ -68,11 +81,15 @@ def _ncp(t, df, target):
         else:
             hi = lam
         new = lam - f / slope if slope < 0 else math.nan
-        if abs(new - lam) <= 1e-12 * max(1.0, abs(lam)):
+        step, scale = abs(new - lam), max(1.0, abs(lam))
+        left = step * step * step / (previous * previous) if previous else math.inf
+        if step <= 1e-12 * scale or left <= _CONVERGED * scale:
             return float(new)
+        previous = step
         if not lo < new < hi:                     # out of the bracket: bisect, or step out
             new = (0.5 * (lo + hi) if math.isfinite(lo) and math.isfinite(hi)
                    else lam + math.copysign(spread, f))
+            previous = 0.0                        # not a Newton step: no estimate from it
         lam = new
     raise ArithmeticError("noncentral t limit did not converge")
 
@@ -105,7 +122,7 @@ def d_z_interval(d_z, n, *, confidence=0.95):
     At the limits, :math:`P(T_{n-1,\lambda_L} \le t) = 1 - \gamma/2` and
     :math:`P(T_{n-1,\lambda_U} \le t) = \gamma/2`; the interval is
     :math:`[\lambda_L, \lambda_U]/\sqrt n` (module references 1, 2). Each limit is found by
-    bisection to 1e-12.
+    Newton steps to about 1e-14 of max(1, |λ|).
 
     Examples
     --------
@@ -119,8 +136,12 @@ def d_z_interval(d_z, n, *, confidence=0.95):
     if not math.isfinite(d_z):
         return float("nan"), float("nan")
     t, df = d_z * math.sqrt(n), n - 1
-    lower = _ncp(t, df, 0.5 + confidence / 2)
-    upper = _ncp(t, df, 0.5 - confidence / 2)
+    targets = (0.5 + confidence / 2, 0.5 - confidence / 2)
+    (low, s_low), (high, s_high) = starts = [_start(t, df, p) for p in targets]
+    # both limits' steps weigh the same incomplete betas: computed once, over the sums of
+    # the starts a step of s further out
+    mixture = NctMixture(df, t, lams=(low - s_low, high + s_high))
+    lower, upper = (_ncp(mixture, p, *start) for p, start in zip(targets, starts))
     return lower / math.sqrt(n), upper / math.sqrt(n)
 
 

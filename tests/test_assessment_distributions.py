@@ -129,6 +129,26 @@ def test_nct_cdf_matches_scipy_in_the_central_range(nu):
                 assert D.nct_cdf(nu, lam, t) == pytest.approx(ref, abs=tol), (nu, lam, t)
 
 
+@pytest.mark.parametrize("nu,t", [(1, -3.0), (1, 2.5), (29, -1.0), (29, 0.0), (99_999, 300.0),
+                                   (999_999, -950.0)])
+def test_nct_mixture_keeps_its_betas_over_many_noncentralities(nu, t):
+    # one (ν, t), λ inside the range it was made for, then beyond it (the betas extended on
+    # either side), in the central range that confidence limits use: each against scipy,
+    # the slope against scipy's central difference
+    spread = math.sqrt(1 + t * t / (2 * nu))
+    mixture = D.NctMixture(nu, t, lams=(t - spread, t + spread))
+    for k in (0, -1, 1, 0.3, 4, -4, 2):
+        lam = t - k * spread
+        tol = 1e-14 if abs(lam) <= 10 else 1e-12
+        value, slope = mixture.cdf_slope(lam)
+        assert value == pytest.approx(sp.nctdtr(nu, lam, t), abs=tol), (nu, t, lam)
+        h = 1e-4 * spread
+        ref = (sp.nctdtr(nu, lam + h, t) - sp.nctdtr(nu, lam - h, t)) / (2 * h)
+        assert slope == pytest.approx(ref, rel=1e-6, abs=1e-12), (nu, t, lam)
+        # a fresh mixture (betas over this λ's sums alone) agrees to rounding
+        assert value == pytest.approx(D.nct_cdf(nu, lam, t), abs=tol)
+
+
 def test_nct_cdf_reduces_to_t_and_normal():
     for nu in (4, 50, 10_000):
         for t in (-2.0, 0.5, 3.0):

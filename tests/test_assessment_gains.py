@@ -61,6 +61,35 @@ def test_d_z_interval_limits_are_where_the_noncentral_t_puts_them():
         assert lo < d < hi
 
 
+def test_d_z_interval_limits_match_a_bracketing_root_finder_in_two_steps(monkeypatch):
+    # the limits against scipy's brentq on scipy's noncentral t CDF (independent of ours), on
+    # random inputs and the edges (n = 2, d = 0, large d); at the report's sizes (n 10⁵, 10⁶)
+    # each limit takes two evaluations of the CDF (the quadratic-convergence stop)
+    from scipy.optimize import brentq
+    from scipy.special import nctdtr
+
+    from assessment.distributions import NctMixture
+
+    calls = []
+    real = NctMixture.cdf_slope
+    monkeypatch.setattr(NctMixture, "cdf_slope", lambda self, lam: calls.append(lam) or
+                        real(self, lam))
+    rng = np.random.default_rng(21)
+    cases = [(0.0, 2), (0.0, 40), (3.0, 2), (-0.7, 3), (12.0, 40), (-2.0, 1000),
+             *zip(rng.normal(0, 1.5, 12).tolist(), rng.integers(2, 5000, 12).tolist())]
+    for d, n in cases + [(0.97, 100_000), (-0.31, 100_000), (0.55, 1_000_000)]:
+        calls.clear()
+        lo, hi = d_z_interval(d, n)
+        t, df, s = d * math.sqrt(n), n - 1, math.sqrt(1 + d * d * n / (2 * (n - 1)))
+        for limit, target in ((lo, 0.975), (hi, 0.025)):
+            ref = brentq(lambda lam: nctdtr(df, lam, t) - target, t - 5 * s, t + 5 * s,
+                         xtol=1e-15, rtol=1e-15)
+            # scipy's own CDF error (1e-13 near λ = 500) moves its root by ~1e-12 of s
+            assert limit * math.sqrt(n) == pytest.approx(ref, rel=1e-12, abs=1e-11 * s), (d, n)
+        if n >= 100_000:
+            assert len(calls) == 4, (d, n, calls)
+
+
 def test_d_z_interval_approaches_the_large_sample_normal_interval():
     # large n: SE(d_z) = sqrt(1/n + d²/(2n)) (Hedges & Olkin 1985, ch. 5)
     d, n = 0.4, 20_000
