@@ -175,9 +175,12 @@ def _runs(words):
     """
     n = words.shape[0]
     changed = words[1:] != words[:-1]
-    starts = np.flatnonzero(changed if words.shape[1] == 1 else changed.any(1)) + 1
-    if starts.size > n // 16:
+    if words.shape[1] > 1:
+        changed = changed.any(1)
+    # counted before they are listed: a column of short runs (student ids) stops here
+    if np.count_nonzero(changed) > n // 16:
         return None
+    starts = np.flatnonzero(changed) + 1
     starts = np.concatenate([[0], starts])
     _, first, run_codes = np.unique(words[starts], axis=0, return_index=True,
                                     return_inverse=True)
@@ -247,9 +250,14 @@ def factorize(column):
     if few is not None:
         codes, first = few
         return codes, column[first]
-    if words == 1:                               # one sort gives codes and first rows
-        _, first, codes = np.unique(padded[:, 0], return_index=True, return_inverse=True)
-        return codes.ravel(), column[first]
+    if words == 1:
+        # the distinct words (numpy >= 2.3 finds them with a hash table, without sorting the
+        # rows), sorted, and each row's code by a binary search among them: the codes of
+        # np.unique, without its stable sort of every row and its scatter of the inverse
+        native = padded[:, 0].astype(np.uint64)
+        distinct = np.unique(native)
+        codes = np.searchsorted(distinct, native)
+        return codes, distinct.astype(">u8").view("S8").astype(column.dtype)
     codes = np.zeros(n, dtype=np.int64)
     for w in range(words):
         uniq, inverse = np.unique(padded[:, w], return_inverse=True)

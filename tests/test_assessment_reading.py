@@ -112,6 +112,20 @@ def test_factorize_agrees_with_numpy_unique(distinct, width, ordered):
     assert codes.tolist() == inverse.ravel().tolist()
 
 
+def test_factorize_of_one_word_cells_orders_them_as_bytes():
+    # up to 8 bytes a cell (one word): the distinct words searched for, not every row sorted;
+    # the codes must follow the bytes' order (prefixes first, UTF-8 bytes above ASCII, an
+    # empty cell lowest, 8 full bytes), and ids two rows each (pre, post) are short runs
+    rng = np.random.default_rng(8)
+    names = [b"", b"s1", b"s10", b"s2", b"s9", b"z", "é1".encode(), b"\x7fa", b"abcdefgh",
+             b"abcdefg", *(f"s{v}".encode() for v in rng.integers(0, 10**6, 300))]
+    column = np.repeat(np.array(names)[rng.integers(0, len(names), 4000)], 2)
+    codes, cells = factorize(column)
+    uniq, inverse = np.unique(column, return_inverse=True)
+    assert cells.dtype == column.dtype and cells.tolist() == uniq.tolist()
+    assert codes.tolist() == inverse.ravel().tolist()
+
+
 @pytest.mark.parametrize("prefix", [b"", b"student-0000"])     # one word a cell, or two
 def test_factorize_finds_a_value_absent_from_the_first_rows(prefix):
     # neither in long runs nor only values of the first rows: the look-up among those
