@@ -11,9 +11,11 @@ an empty or two-digit cell, a space to strip, a ``\\r``, a row of another length
 checks that both readers give the same table.
 """
 
+from collections.abc import Sequence
+
 import numpy as np
 
-__all__ = ["scan_digits"]
+__all__ = ["scan_digits", "ByteColumns"]
 
 _NEWLINE, _ZERO = 10, 48
 _PADDING = (9, 32)              # tab and space: the careful reader strips them off cells
@@ -173,6 +175,40 @@ def _keys(buf, begins, key_length, p, delimiter):
     return [_cells(buf, begins, bounds, j) for j in range(p)]
 
 
+class ByteColumns(Sequence):
+    """The byte columns of a table the fast path read: its key columns, and each answer
+    column's one-byte cells made from the answers' values when it is first asked for.
+
+    The report takes the values (``Table.digits``), not the cells, unless a value is outside
+    the scale (:func:`assessment.answers.convert_columns` then reads the cells, and names the
+    first such): made up front, the cells were a pass over the whole answer matrix into a
+    copy of it (42 MB of fresh pages on the benchmark survey).
+
+    Parameters
+    ----------
+    keys : list of numpy.ndarray
+        The byte columns before the answers.
+    values : numpy.ndarray of uint8, shape (rows, q)
+        The values 0 to 9 of the q answer columns that follow them.
+    """
+
+    def __init__(self, keys, values):
+        self._keys, self._values, self._cells = keys, values, {}
+
+    def __len__(self):
+        return len(self._keys) + self._values.shape[1]
+
+    def __getitem__(self, j):
+        if isinstance(j, slice):
+            return [self[i] for i in range(len(self))[j]]
+        j = range(len(self))[j]                  # from the end if negative; IndexError past it
+        if j < len(self._keys):
+            return self._keys[j]
+        if j not in self._cells:
+            self._cells[j] = (self._values[:, j - len(self._keys)] + np.uint8(_ZERO)).view("S1")
+        return self._cells[j]
+
+
 def scan_digits(data, start, ncols, delimiter, first_line):
     """The byte columns of an unquoted body in the usual layout, or ``None``.
 
@@ -192,8 +228,8 @@ def scan_digits(data, start, ncols, delimiter, first_line):
     Returns
     -------
     tuple or None
-        ``(columns, lines, digits)``: one byte array per column as
-        :func:`assessment.table.read_table` gives them, the file line of each row, and
+        ``(columns, lines, digits)``: the byte columns as :func:`assessment.table.read_table`
+        gives them (a :class:`ByteColumns`), the file line of each row, and
         ``(first, values)`` with ``values`` the (rows, q) ``uint8`` values (0 to 9) of the q
         answer columns starting at column ``first`` (for
         :func:`assessment.answers.integer_answers` to take as they are). ``None`` if any
@@ -250,8 +286,6 @@ def scan_digits(data, start, ncols, delimiter, first_line):
         n += m
         pos = stop
     values = values[:n]
-    digits = values + np.uint8(_ZERO)                # the answers' cells, as text
-    columns = [np.concatenate(part) for part in parts]
-    columns += [digits[:, j].view("S1") for j in range(q)]
+    columns = ByteColumns([np.concatenate(part) for part in parts], values)
     lines = first_line + np.arange(n, dtype=np.int64)
     return columns, lines, (p, values)

@@ -57,7 +57,9 @@ class Table:
     header : list of str
         Column names, stripped (a name may repeat: Canvas writes several ``1.0`` columns).
     columns : list of numpy.ndarray
-        One array of dtype ``S`` (UTF-8 bytes, stripped) per header column, one cell per row.
+        One array of dtype ``S`` (UTF-8 bytes, stripped) per header column, one cell per row
+        (from the fast path, a :class:`~assessment.digits.ByteColumns`: the same, its answer
+        columns made when first asked for).
     lines : numpy.ndarray of int
         File line of each row (the header is line 1 when it is the first line).
     notes : list of str

@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from assessment.answers import convert_columns
+from assessment.answers import convert_columns, integer_answers
 from assessment.errors import InputError
 from assessment.survey import load_survey
 from assessment.table import read_table
@@ -266,3 +266,19 @@ def test_rows_trading_a_key_delimiter_leave_the_fast_path(tmp_path):
     assert assert_same(survey) is False
     with pytest.raises(InputError, match=r"survey\.csv, row 41: 8 cells but the header has 7"):
         read_table(survey)
+
+
+def test_fast_columns_make_answer_cells_only_when_asked(tmp_path):
+    # the report reads the answers' values: their text cells are made on first access, and
+    # are then the careful reader's, by position, from the end and by slice
+    path = tmp_path / "s.csv"
+    path.write_text("student_id,term,phase,Q1,Q2,Q3\na,T,pre,3,4,5\na,T,post,1,2,9\n"
+                    "b,T,pre,0,5,5\n")
+    fast, careful = read_table(path), read_table(path, fast=False)
+    assert integer_answers(fast, [3, 4], scale=(0, 9)).tolist() == [[3, 4], [1, 2], [0, 5]]
+    assert fast.digits is not None and not fast.columns._cells      # values, not cells
+    assert fast.columns[-1].tolist() == careful.columns[-1].tolist() == [b"5", b"9", b"5"]
+    assert [c.tolist() for c in fast.columns[2:5]] == [c.tolist() for c in careful.columns[2:5]]
+    assert fast.columns[3].dtype == careful.columns[3].dtype
+    with pytest.raises(IndexError):
+        fast.columns[6]
