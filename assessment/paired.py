@@ -93,13 +93,16 @@ def _groups(survey):
     """
     n_rows = survey.codes["student"].shape[0]
     n_ids = int(survey.codes["student"].max()) + 1 if n_rows else 0
-    key = survey.codes["term"].astype(np.int64) * n_ids + survey.codes["student"]
+    # in place where it can be: each temporary is as long as the file (16 MB on 2 M rows)
+    key = np.multiply(survey.codes["term"], n_ids, dtype=np.int64)
+    key += survey.codes["student"]
     size = len(survey.terms) * n_ids
     if size <= 16 * n_rows + 1024:            # direct addressing: no sort
         used = np.zeros(size, dtype=bool)
         used[key] = True
         keys = np.flatnonzero(used)
-        number = np.cumsum(used, dtype=np.int64) - 1
+        number = np.cumsum(used, dtype=np.int64)
+        number -= 1
         group = number[key]
     else:
         keys, group = np.unique(key, return_inverse=True)

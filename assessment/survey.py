@@ -401,10 +401,9 @@ a label of the 5-point agreement or frequency scales; give --labels FILE (column
             blocks.append(block)
         files.append(np.full(scores.shape[0], f, dtype=np.int32))
         notes += more
-    scores = blocks[0] if len(blocks) == 1 else np.concatenate(blocks)
-    keys = [np.concatenate([part[0][k] for part in parts]) for k in range(3)]
-    files = np.concatenate(files)
-    lines = np.concatenate([part[3] for part in parts])
+    scores, files = _stacked(blocks), _stacked(files)
+    keys = [_stacked([part[0][k] for part in parts]) for k in range(3)]
+    lines = _stacked([part[3] for part in parts])
     codes, distinct = zip(*(factorize(k) for k in keys))
     text = [decode(d) for d in distinct]
     keep, dropped = _resolve_duplicates(codes, files, lines, text, paths, duplicates)
@@ -424,6 +423,12 @@ a label of the 5-point agreement or frequency scales; give --labels FILE (column
     survey.dropped = dropped
     survey.row_file, survey.row_line, survey.files = files, lines, paths
     return survey
+
+
+def _stacked(arrays):
+    """The arrays one after another; of one file, its array itself (a concatenation of one
+    array copies it: about 50 MB of keys, lines and file numbers on 2 M rows)."""
+    return arrays[0] if len(arrays) == 1 else np.concatenate(arrays)
 
 
 FIRST_BY_SEARCH = 64

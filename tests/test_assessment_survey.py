@@ -125,3 +125,23 @@ def test_first_rows_agree_with_numpy_unique(count):
     codes = rng.permutation(np.repeat(np.arange(count), 7000 // count + 1))
     expected = [int(np.flatnonzero(codes == c)[0]) for c in range(count)]
     assert _first_rows(codes, count).tolist() == expected
+
+
+def test_one_file_keeps_its_arrays_and_two_are_stacked(files, tmp_path, monkeypatch):
+    # one file: the survey holds the table's own answers and lines (no copy); two files: the
+    # rows of both, in file order, each with its file and line
+    import assessment.survey as survey_module
+
+    tables = []
+    real = survey_module.read_table
+    monkeypatch.setattr(survey_module, "read_table",
+                        lambda path: tables.append(real(path)) or tables[-1])
+    s, i = files()
+    one = load_survey(s, i)
+    assert one.row_line is tables[0].lines and one.answers.base is tables[0].digits[1].base
+    other = tmp_path / "more.csv"
+    other.write_text("student_id,term,phase,Q1,Q2,Q3\ns4,F08,pre,1,2,3\ns4,F08,post,2,2,3\n")
+    two = load_survey([s, other], i)
+    assert two.row_line.tolist() == [2, 3, 4, 5, 6, 7, 2, 3]
+    assert two.row_file.tolist() == [0] * 6 + [1] * 2
+    assert two.answers[-2:].tolist() == [[1, 2, 3], [2, 2, 3]]
