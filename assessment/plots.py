@@ -17,12 +17,24 @@ SHOWN = 500
 """Students drawn per term and goal in :func:`plot_differences` (a random sample above)."""
 
 
-def _ci_half(values, confidence=0.95):
-    """Half width of the t confidence interval of the mean of ``values`` (0 if n < 2)."""
-    n = len(values)
+def _ci_half(n, sd, confidence=0.95):
+    """Half width of the t confidence interval of a mean of ``n`` values of SD ``sd`` (0 if
+    n < 2)."""
     if n < 2:
         return 0.0
-    return float(t_ppf(n - 1, 0.5 + confidence / 2) * np.std(values, ddof=1) / np.sqrt(n))
+    return float(t_ppf(n - 1, 0.5 + confidence / 2) * sd / np.sqrt(n))
+
+
+def _summary(analysis, g):
+    """Each phase's mean and SD and the change's (last − first phase) of one group's scores
+    ``[points]``: the report's own, from the group's row (computed once, from the pairs'
+    counts for Likert answers), not again over every student; from the scores for a group
+    without statistics (a single student, whose SDs no interval uses)."""
+    row = analysis.row(g.term, g.goal, pooled=g.pooled)
+    if "means" in row:
+        return row["means"], row["sds"], row["mean_diff"], row["sd_diff"]
+    Y = g.values
+    return Y.mean(0).tolist(), [0.0] * Y.shape[1], float((Y[:, -1] - Y[:, 0]).mean()), 0.0
 
 
 def _panels(analysis, title):
@@ -66,9 +78,11 @@ def plot_means(analysis, path):
                 yticks=np.arange(np.ceil(low), np.floor(high) + 1).tolist(),
                 ylabel=f"mean score ({low:g}–{high:g})", title=goal)
         x = np.arange(len(groups))
+        summaries = [_summary(analysis, g) for g in groups]
         for j in range(k):
-            means = [g.values[:, j].mean() for g in groups]
-            half = [_ci_half(g.values[:, j]) for g in groups]
+            means = [means[j] for means, *_ in summaries]
+            half = [_ci_half(g.values.shape[0], sds[j])
+                    for g, (_, sds, *_) in zip(groups, summaries)]
             ax.errorbars(x + (j - (k - 1) / 2) * width, means, half, color=colors[j])
         if i == 0:
             ax.legend(analysis.phases, colors)
@@ -103,13 +117,15 @@ def plot_differences(analysis, path):
         ax.hline(0)
         means, halves = [], []
         for t, g in enumerate(groups):
-            d = g.values[:, -1] - g.values[:, 0]
+            n = g.values.shape[0]
             # a sample shows the spread as well as every point would, in a small file
-            shown = d if d.size <= SHOWN else d[rng.choice(d.size, SHOWN, replace=False)]
+            Y = g.values if n <= SHOWN else g.values[rng.choice(n, SHOWN, replace=False)]
+            shown = Y[:, -1] - Y[:, 0]
             ax.points(t + rng.uniform(-0.25, 0.25, shown.size), shown, color="#7f7f7f",
                       radius=1.6, opacity=0.4)
-            means.append(d.mean())
-            halves.append(_ci_half(d))
+            *_, mean, sd = _summary(analysis, g)
+            means.append(mean)
+            halves.append(_ci_half(n, sd))
         ax.errorbars(np.arange(len(groups)), means, halves, color="#d62728")
     with open(path, "w", encoding="utf-8") as handle:
         handle.write(fig.to_svg())

@@ -173,3 +173,33 @@ def test_points_text_is_each_coordinate_as_num_writes_it():
     expected = "".join(f'<circle cx="{_num(a)}" cy="{_num(b)}" r="1.6"/>'
                        for a, b in zip(values[0::2].tolist(), values[1::2].tolist()))
     assert _quoted_nums('<circle cx="%.2f" cy="%.2f" r="1.6"/>', values.tolist()) == expected
+
+
+def test_figures_draw_the_reports_own_means_and_intervals(tmp_path):
+    # the error bars are the rows' means, SDs and mean change (computed once, from the
+    # pairs' counts), not the scores again: changing a row moves its bar; a term with one
+    # complete student (no statistics) is drawn from its scores
+    from assessment.analysis import analyze
+    from assessment.plots import plot_differences, plot_means
+    from assessment.survey import survey_from_arrays
+
+    rng = np.random.default_rng(4)
+    n = 30
+    student = [f"s{i}" for i in range(n) for _ in range(2)] + ["x", "x"]
+    term = ["A"] * (2 * n) + ["B", "B"]
+    phase = ["pre", "post"] * (n + 1)
+    scores = rng.integers(1, 6, (2 * n + 2, 2)).astype(np.uint8)
+    analysis = analyze(survey_from_arrays(student, term, phase, ["Q1", "Q2"], scores,
+                                          {"G": ["Q1", "Q2"]}))
+    row = analysis.row("A", "G")
+    g = next(g for g in analysis.scores if g.term == "A")
+    assert row["means"] == pytest.approx(g.values.mean(0).tolist(), rel=1e-12)
+    assert row["sds"] == pytest.approx(g.values.std(0, ddof=1).tolist(), rel=1e-12)
+    first = {}
+    for plot in (plot_means, plot_differences):
+        plot(analysis, tmp_path / "a.svg")
+        first[plot] = (tmp_path / "a.svg").read_text()
+    row["means"], row["mean_diff"] = [m + 1 for m in row["means"]], row["mean_diff"] + 1
+    for plot in (plot_means, plot_differences):
+        plot(analysis, tmp_path / "b.svg")
+        assert (tmp_path / "b.svg").read_text() != first[plot]
