@@ -104,12 +104,13 @@ class Analysis:
         raise KeyError((term, goal))
 
 
-def _alpha(g, j):
-    """Cronbach's α of phase ``j``: from the item sums, or from the answers if kept."""
+def _alpha(g, j, sd):
+    """Cronbach's α of phase ``j``, whose goal scores' SD is ``sd``: from the item sums, or
+    from the answers if kept."""
     if g.item_sums is not None:
         alpha = stats.cronbach_alpha_from_sums(g.values.shape[0], g.item_sums[0][j],
-                                               g.item_sums[1][j], g.values[:, j],
-                                               check=g.items is not None)
+                                               g.item_sums[1][j], None,
+                                               check=g.items is not None, goal_sd=sd)
         if alpha is not None:
             return alpha
     if g.items is None:
@@ -141,7 +142,7 @@ def _one(g, scale_min, scale_max):
         t, w = stats.paired_t(pre, post), stats.wilcoxon(pre, post)
         effects = stats.effect_sizes(pre, post)
         gains = normalised_gains(pre, post, low=scale_min, high=scale_max)
-    alphas = {phase: _alpha(g, j) for j, phase in enumerate(g.phases)}
+    alphas = {phase: _alpha(g, j, desc["sd"][j]) for j, phase in enumerate(g.phases)}
     n, m = row["n"], g.item_sums[0].shape[1] if g.item_sums is not None else g.items.shape[2]
     d_z_ci = d_z_interval(effects["d_z"], n)
     row.update({

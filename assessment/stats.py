@@ -817,7 +817,7 @@ def cronbach_alpha(items):
     return float(m / (m - 1) * (1 - np.einsum("ij,ij->", X, X) / total))
 
 
-def cronbach_alpha_from_sums(n, item_sum, item_sq, goal, *, check=True):
+def cronbach_alpha_from_sums(n, item_sum, item_sq, goal, *, check=True, goal_sd=None):
     r"""Cronbach's α from per-item sums and the goal scores, without the answers.
 
     Parameters
@@ -827,10 +827,14 @@ def cronbach_alpha_from_sums(n, item_sum, item_sq, goal, *, check=True):
     item_sum, item_sq : array_like, shape (m,)
         :math:`\sum x_i` ``[points]`` and :math:`\sum x_i^2` ``[points²]`` of each item over
         the students.
-    goal : array_like, shape (n,)
-        Each student's goal score, the mean of the *m* items ``[points]``.
+    goal : array_like, shape (n,), or None
+        Each student's goal score, the mean of the *m* items ``[points]``; ``None`` with
+        ``goal_sd``.
     check : bool, optional
         Return ``None`` for ill-conditioned sums (default True); False computes α anyway.
+    goal_sd : float, optional
+        The SD (ddof 1) of the goal scores ``[points]``, when known already (the report's
+        descriptives, from the pairs' counts): then ``goal`` is not passed over again.
 
     Returns
     -------
@@ -863,8 +867,11 @@ def cronbach_alpha_from_sums(n, item_sum, item_sq, goal, *, check=True):
     if check and (ss_items < 1e-4 * item_sq).any() and not (
             (item_sum == np.rint(item_sum)).all() and (item_sq == np.rint(item_sq)).all()):
         return None
-    goal = np.asarray(goal, dtype=float)
-    total = m * m * np.square(goal - goal.mean()).sum()
+    if goal_sd is None:
+        goal = np.asarray(goal, dtype=float)
+        total = m * m * np.square(goal - goal.mean()).sum()
+    else:
+        total = m * m * (n - 1) * goal_sd * goal_sd
     if total <= DEGENERATE_RTOL * m * item_sq.sum():
         return float("nan")
     return float(m / (m - 1) * (1 - ss_items.sum() / total))

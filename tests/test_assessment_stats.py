@@ -202,6 +202,20 @@ def test_cronbach_alpha_matches_pingouin_listwise():
     assert stats.cronbach_alpha(X) == pytest.approx(ref, rel=1e-12)
 
 
+def test_cronbach_alpha_from_sums_with_the_goal_sd_matches_pingouin():
+    # the goal scores' SD given (the report's descriptives) instead of the scores: the same α
+    rng = np.random.default_rng(6)
+    ability = rng.normal(3, 1, 80)
+    X = np.clip(np.rint(ability[:, None] + rng.normal(0, 0.8, (80, 4))), 1, 5)
+    ref = pg.cronbach_alpha(pd.DataFrame(X))[0]
+    goal = X.mean(1)
+    got = stats.cronbach_alpha_from_sums(80, X.sum(0), (X**2).sum(0), None,
+                                         goal_sd=float(goal.std(ddof=1)))
+    assert got == pytest.approx(ref, rel=1e-12)
+    assert np.isnan(stats.cronbach_alpha_from_sums(80, [400.0] * 4, [2000.0] * 4, None,
+                                                   goal_sd=0.0))
+
+
 def test_cronbach_alpha_undefined_cases_are_nan():
     assert np.isnan(stats.cronbach_alpha(np.full((10, 3), 5.0)))
     assert np.isnan(stats.cronbach_alpha(np.arange(10.0)[:, None]))
