@@ -34,9 +34,10 @@ class GoalScores:
     phases : list of str
         Column order of ``values``.
     values : numpy.ndarray, shape (n, k)
-        Goal scores ``[points]`` of the *n* complete students in the *k* phases; column-major,
-        so that a phase's scores are contiguous (a reduction over the students of a C-ordered
-        (n, 2) array is an order of magnitude slower).
+        Goal scores ``[points]`` of the *n* complete students in the *k* phases; each phase's
+        scores contiguous (a reduction over the students of a C-ordered (n, 2) array is an
+        order of magnitude slower); from :func:`goal_scores`, rows of one column-major array
+        of the goal's scores in all terms, which is the pooled term's.
     items : numpy.ndarray, shape (n, k, m), or None
         The same students' answers to the goal's *m* items, if kept (see ``item_sums``).
     students : numpy.ndarray of str, shape (n,)
@@ -356,6 +357,10 @@ def goal_scores(survey, *, pooled=True, keep_items=False, item_sums=True):
     term_bounds = np.searchsorted(group_term, np.arange(n_terms + 1))
     # integer answers, two phases: the statistics from the counts of each pair of scores
     levels = (int(scores.max(initial=0)) if scores.dtype == np.uint8 and k == 2 else None)
+    # each goal's scores of all terms in one column-major array, a term's students after the
+    # previous term's: a term's values are a view of it and the pooled term's all of it, not
+    # a copy of the terms' (16 MB a goal on 2 M rows)
+    stacked, filled = [np.empty((k, len(group_term))).T for _ in goals], [0] * len(goals)
     out = []
     for t, term in enumerate(survey.terms):
         g0, n = int(term_bounds[t]), int(term_bounds[t + 1] - term_bounds[t])
@@ -384,7 +389,9 @@ def goal_scores(survey, *, pooled=True, keep_items=False, item_sums=True):
             every = bool(keep.all())
             m = len(goals[goal])
             answer_sums = cube[g] if every else cube[g][:, keep]
-            values = np.divide(answer_sums.T, m, dtype=float)         # float64, as s / m
+            values = stacked[g][filled[g]:filled[g] + answer_sums.shape[1]]
+            filled[g] += answer_sums.shape[1]
+            np.divide(answer_sums.T, m, out=values, dtype=float)      # float64, as s / m
             sums, squares, items = [], [], []
             for b, (rows, loc) in enumerate(blocks if item_sums or keep_items else []):
                 # rows of X in the order of ``loc``: the sums do not care (gathered only
@@ -407,7 +414,7 @@ def goal_scores(survey, *, pooled=True, keep_items=False, item_sums=True):
                     Z[loc[keep[loc]] if not every else loc] = X
                     items.append(Z[keep] if not every else Z)
             out.append(GoalScores(
-                term, goal, list(survey.phases), np.asfortranarray(values),
+                term, goal, list(survey.phases), values,
                 np.stack(items, 1) if keep_items else None, ids[keep] if not every else ids,
                 int((~complete).sum()), int((complete & ~answered).sum()),
                 (np.array(sums), np.array(squares)) if item_sums else None,
@@ -416,19 +423,19 @@ def goal_scores(survey, *, pooled=True, keep_items=False, item_sums=True):
                 pairs=None if levels is None else pair_counts(answer_sums, m,
                                                                   m * levels + 1)))
     if pooled and n_terms > 1:
-        out.extend(_pool(out, goals, survey.phases))
+        out.extend(_pool(out, goals, survey.phases,
+                         [values[:n] for values, n in zip(stacked, filled)]))
     return out
 
 
-def _pool(per_term, goals, phases):
-    """Stack the terms' scores goal by goal (item sums add up)."""
+def _pool(per_term, goals, phases, scores):
+    """Stack the terms' scores goal by goal (item sums add up); ``scores`` are each goal's
+    scores of all terms, stacked already."""
     pooled, stacked = [], {}
-    for goal in goals:
+    for goal, values in zip(goals, scores):
         parts = [g for g in per_term if g.goal == goal]
         items = (np.concatenate([g.items for g in parts])
                  if all(g.items is not None for g in parts) else None)
-        # stacked as (k, n) rows, so that the (n, k) result is Fortran-ordered: one copy
-        values = np.concatenate([g.values.T for g in parts], axis=1).T
         # goals that kept every student of each term share the terms' id arrays: stack once
         key = tuple(id(g.students) for g in parts)
         if key not in stacked:

@@ -113,3 +113,18 @@ def test_without_item_sums_the_scores_are_the_same():
     for a, b in zip(goal_scores(survey), goal_scores(survey, item_sums=False)):
         assert b.item_sums is None and np.array_equal(a.values, b.values)
         assert (a.n_incomplete, a.n_missing) == (b.n_incomplete, b.n_missing)
+
+
+def test_pooled_scores_are_the_terms_own_not_a_copy():
+    # each goal's scores of all terms in one array: a term's values are a view of it, the
+    # pooled term's the whole, in term order, each phase's scores contiguous
+    survey = messy(6, terms=3)
+    scores = goal_scores(survey)
+    for goal in GOALS:
+        parts = [g for g in scores if g.goal == goal and not g.pooled]
+        pooled = next(g for g in scores if g.goal == goal and g.pooled)
+        assert np.array_equal(pooled.values, np.concatenate([g.values for g in parts]))
+        assert all(np.shares_memory(pooled.values, g.values) for g in parts)
+        assert all(g.values[:, j].flags.c_contiguous for g in parts + [pooled]
+                   for j in range(g.values.shape[1]))
+        assert pooled.values.dtype == np.float64
