@@ -361,6 +361,8 @@ def goal_scores(survey, *, pooled=True, keep_items=False, item_sums=True):
     # previous term's: a term's values are a view of it and the pooled term's all of it, not
     # a copy of the terms' (16 MB a goal on 2 M rows)
     stacked, filled = [np.empty((k, len(group_term))).T for _ in goals], [0] * len(goals)
+    # the same for the students' ids: a term's are a view, all terms' the pooled term's
+    all_ids, term_ids = np.empty(len(group_term), dtype=survey.student_names.dtype), []
     out = []
     for t, term in enumerate(survey.terms):
         g0, n = int(term_bounds[t]), int(term_bounds[t + 1] - term_bounds[t])
@@ -381,7 +383,9 @@ def goal_scores(survey, *, pooled=True, keep_items=False, item_sums=True):
             who[loc] = survey.codes["student"][rows]
             blocks.append((rows, loc))
         complete = present.all(0)
-        ids = survey.student_names[who]
+        ids = all_ids[g0:g0 + n]
+        np.take(survey.student_names, who, out=ids)
+        term_ids.append(ids)
         for g, (goal, span) in enumerate(zip(goals, spans)):
             answered_each = ~np.isnan(cube[g])
             answered = answered_each.all(0)
@@ -424,20 +428,25 @@ def goal_scores(survey, *, pooled=True, keep_items=False, item_sums=True):
                                                                   m * levels + 1)))
     if pooled and n_terms > 1:
         out.extend(_pool(out, goals, survey.phases,
-                         [values[:n] for values, n in zip(stacked, filled)]))
+                         [values[:n] for values, n in zip(stacked, filled)],
+                         (all_ids, term_ids)))
     return out
 
 
-def _pool(per_term, goals, phases, scores):
+def _pool(per_term, goals, phases, scores, ids):
     """Stack the terms' scores goal by goal (item sums add up); ``scores`` are each goal's
-    scores of all terms, stacked already."""
+    scores of all terms, stacked already, ``ids`` all terms' student ids and each term's
+    (views of them)."""
     pooled, stacked = [], {}
     for goal, values in zip(goals, scores):
         parts = [g for g in per_term if g.goal == goal]
         items = (np.concatenate([g.items for g in parts])
                  if all(g.items is not None for g in parts) else None)
-        # goals that kept every student of each term share the terms' id arrays: stack once
+        # goals that kept every student of each term share the terms' id arrays: all the
+        # terms' ids, else stacked once
         key = tuple(id(g.students) for g in parts)
+        if key == tuple(id(term) for term in ids[1]):
+            stacked[key] = ids[0]
         if key not in stacked:
             stacked[key] = np.concatenate([g.students for g in parts])
         pooled.append(GoalScores(

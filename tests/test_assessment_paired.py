@@ -128,3 +128,14 @@ def test_pooled_scores_are_the_terms_own_not_a_copy():
         assert all(g.values[:, j].flags.c_contiguous for g in parts + [pooled]
                    for j in range(g.values.shape[1]))
         assert pooled.values.dtype == np.float64
+    # every student complete: the pooled ids are the terms' own as well
+    rng = np.random.default_rng(10)
+    student = np.tile(np.repeat([f"s{i}" for i in range(20)], 2), 3)
+    term, phase = np.repeat(["T0", "T1", "T2"], 40), np.tile(["pre", "post"], 60)
+    complete = survey_from_arrays(student, term, phase, ITEMS,
+                                  rng.integers(1, 6, (120, len(ITEMS))).astype(float), GOALS)
+    scores = goal_scores(complete)
+    pooled = [g for g in scores if g.pooled]
+    assert all(np.shares_memory(p.students, g.students) for p in pooled for g in scores
+               if not g.pooled)
+    assert pooled[0].students.tolist() == [f"s{i}" for i in sorted(range(20), key=str)] * 3
