@@ -250,14 +250,9 @@ def factorize(column):
     if few is not None:
         codes, first = few
         return codes, column[first]
-    if words == 1:
-        # the distinct words (numpy >= 2.3 finds them with a hash table, without sorting the
-        # rows), sorted, and each row's code by a binary search among them: the codes of
-        # np.unique, without its stable sort of every row and its scatter of the inverse
-        native = padded[:, 0].astype(np.uint64)
-        distinct = np.unique(native)
-        codes = np.searchsorted(distinct, native)
-        return codes, distinct.astype(">u8").view("S8").astype(column.dtype)
+    if words == 1:                               # one sort gives codes and first rows
+        _, first, codes = np.unique(padded[:, 0], return_index=True, return_inverse=True)
+        return codes.ravel(), column[first]
     codes = np.zeros(n, dtype=np.int64)
     for w in range(words):
         uniq, inverse = np.unique(padded[:, w], return_inverse=True)

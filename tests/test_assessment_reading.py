@@ -113,9 +113,9 @@ def test_factorize_agrees_with_numpy_unique(distinct, width, ordered):
 
 
 def test_factorize_of_one_word_cells_orders_them_as_bytes():
-    # up to 8 bytes a cell (one word): the distinct words searched for, not every row sorted;
-    # the codes must follow the bytes' order (prefixes first, UTF-8 bytes above ASCII, an
-    # empty cell lowest, 8 full bytes), and ids two rows each (pre, post) are short runs
+    # up to 8 bytes a cell (one word, one sort): the codes follow the bytes' order (prefixes
+    # first, UTF-8 bytes above ASCII, an empty cell lowest, 8 full bytes); ids two rows each
+    # (pre, post) are runs too short to code by runs
     rng = np.random.default_rng(8)
     names = [b"", b"s1", b"s10", b"s2", b"s9", b"z", "é1".encode(), b"\x7fa", b"abcdefgh",
              b"abcdefg", *(f"s{v}".encode() for v in rng.integers(0, 10**6, 300))]
