@@ -175,9 +175,12 @@ def _runs(words):
     """
     n = words.shape[0]
     changed = words[1:] != words[:-1]
-    starts = np.flatnonzero(changed if words.shape[1] == 1 else changed.any(1)) + 1
-    if starts.size > n // 16:
+    if words.shape[1] > 1:
+        changed = changed.any(1)
+    # counted before they are listed: a column of short runs (student ids) stops here
+    if np.count_nonzero(changed) > n // 16:
         return None
+    starts = np.flatnonzero(changed) + 1
     starts = np.concatenate([[0], starts])
     _, first, run_codes = np.unique(words[starts], axis=0, return_index=True,
                                     return_inverse=True)
