@@ -46,7 +46,7 @@ def _check(confidence):
 
 _CONVERGED = 1e-14
 """Newton's error after a step of δ is about :math:`C δ^2`, with C estimated from the last two
-Newton steps as :math:`|δ| / δ_{prev}^2`: below this much of max(1, |λ|), a limit is
+Newton steps as :math:`|δ| / δ_{prev}^2`: below this much of ``max(1, abs(λ))``, a limit is
 found."""
 
 
@@ -64,7 +64,7 @@ def _ncp(mixture, target, lam, spread):
     derivative in λ from the same sums, at the mixture's t and df), from ``lam`` (see
     :func:`_start`, whose ``spread`` s is the step out of a one-sided bracket), each kept
     inside the bracket found so far (bisecting it otherwise), until the CDF is within its own
-    error of the target, a step is below 1e-12 of max(1, |λ|), or the error left after the
+    error of the target, a step is below 1e-12 of ``max(1, abs(λ))``, or the error left after the
     step, estimated from the quadratic convergence of the last two steps,
     :math:`|δ|^3/δ_{prev}^2`, is below :data:`_CONVERGED` of it: two evaluations a limit,
     where a step of 1e-12 took three, regula falsi eight and bisection forty.
@@ -122,7 +122,7 @@ def d_z_interval(d_z, n, *, confidence=0.95):
     At the limits, :math:`P(T_{n-1,\lambda_L} \le t) = 1 - \gamma/2` and
     :math:`P(T_{n-1,\lambda_U} \le t) = \gamma/2`; the interval is
     :math:`[\lambda_L, \lambda_U]/\sqrt n` (module references 1, 2). Each limit is found by
-    Newton steps to about 1e-14 of max(1, |λ|).
+    Newton steps to about 1e-14 of ``max(1, abs(λ))``.
 
     Examples
     --------
