@@ -186,7 +186,8 @@ def grade(lab, submissions, *, out, jobs=1, timeout=20.0, memory_mb=512, budget=
             else:
                 todo.append((s, path))
         if todo:
-            server = _run(todo, done, loaded, settings, jobs, progress, chosen, early)
+            server = start_server(loaded, chosen, list(loaded.hide) + list(settings.hide), early)
+            _run(todo, done, loaded, settings, jobs, progress, server)
         loaded.wait_master()      # its failure stops the batch even when every result was stored
         results = [done[s.student] for s in subs]
         combined = marking.apply_marks(loaded.lab, results, answers, new_marks, out, marks) \
@@ -277,16 +278,15 @@ def start_server(loaded, tier, hide, early=None):
     return server
 
 
-def _run(todo, done, loaded, settings, jobs, progress, tier=None, early=None):
+def _run(todo, done, loaded, settings, jobs, progress, server):
     """Grade ``todo`` into ``done``: ``jobs`` threads drive sandboxes, one more judges.
 
     The judging thread computes the expected outputs (the master's first, when it runs in
     the background) and judges each submission whose sandboxes have finished, while the
     sandboxes of the next ones run: the references' work is off the sandboxes' way.
-    Returns the fork server, shut down (:meth:`grader.forkserver.ForkServer.shutdown`): the caller closes
-    it once the outputs are written, which its tree's removal overlaps.
+    It ends by shutting ``server`` down (:meth:`grader.forkserver.ForkServer.shutdown`):
+    the caller closes it once the outputs are written, which its tree's removal overlaps.
     """
-    server = start_server(loaded, tier, list(loaded.hide) + list(settings.hide), early)
     bar = _progress(len(todo), progress)
     finished = queue.Queue()       # futures of judged submissions, and of runs that raised
     judges = ThreadPoolExecutor(max_workers=1, thread_name_prefix="grader-judge")
@@ -308,7 +308,6 @@ def _run(todo, done, loaded, settings, jobs, progress, tier=None, early=None):
         if not fut.cancelled() and fut.exception() is not None:
             finished.put(fut)
 
-    finished_ok = False
     try:
         # the judging thread's first task: a master that fails stops the batch at once, not
         # after the first sandboxes have run (the queued submissions are then never started)
@@ -322,7 +321,6 @@ def _run(todo, done, loaded, settings, jobs, progress, tier=None, early=None):
                 log.warning("%s: %s", student, result["message"])
             if bar is not None:
                 bar.update(1)
-        finished_ok = True
     except BaseException:           # a master failure, Ctrl-C, a full disk: the batch stops now
         stopping.set()              # first, so no row cut short by the next line is stored
         server.stop()
@@ -332,11 +330,7 @@ def _run(todo, done, loaded, settings, jobs, progress, tier=None, early=None):
         judges.shutdown(cancel_futures=True)    # the queued judgements are dropped
         if bar is not None:
             bar.close()
-        if finished_ok:
-            server.shutdown()
-        else:
-            server.close()
-    return server
+        server.shutdown()
 
 
 def _write_outputs(results, loaded, out, gradescope, settings, shard=None):
