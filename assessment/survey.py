@@ -116,7 +116,8 @@ class Survey:
     none is missing (a Likert file read by the fast reader), else ``None``: goal scores and
     item sums are then integer sums, exact, without a float matrix eight times the size."""
     student_names: np.ndarray = field(default=None, repr=False)
-    """The distinct student ids in sorted order, which ``codes["student"]`` indexes."""
+    """The student id each value of ``codes["student"]`` stands for (``student_names[c]``);
+    in sorted order where the survey made the codes."""
 
     @property
     def scores(self):
@@ -544,7 +545,9 @@ def survey_from_arrays(student, term, phase, items, scores, item_map, *, phases=
     else:
         firsts = _first_rows(codes["term"], int(codes["term"].max(initial=-1)) + 1)
         terms = [str(term[i]) for i in firsts]
-        names = np.unique(student)
+        # the caller's codes need not be the sorted ids' ranks: the id each code stands for
+        names = np.empty(int(codes["student"].max(initial=-1)) + 1, dtype=student.dtype)
+        names[codes["student"]] = student
     return Survey(student, term, phase, list(items), scores, item_map, ordered, terms, path,
                   tuple(float(v) for v in scale), notes, codes=codes, answers=answers,
                   student_names=names)

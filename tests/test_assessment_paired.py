@@ -139,3 +139,20 @@ def test_pooled_scores_are_the_terms_own_not_a_copy():
     assert all(np.shares_memory(p.students, g.students) for p in pooled for g in scores
                if not g.pooled)
     assert pooled[0].students.tolist() == [f"s{i}" for i in sorted(range(20), key=str)] * 3
+
+
+def test_codes_given_in_any_order_keep_each_student_with_his_scores():
+    # a caller's own student codes (here the reverse of the sorted ids) index the ids the
+    # survey keeps for them, so each score stays with its student
+    base = messy(5, terms=2)
+    names = np.unique(base.student)
+    codes = {"student": len(names) - 1 - np.searchsorted(names, base.student),
+             "term": base.codes["term"], "phase": base.codes["phase"]}
+    survey = survey_from_arrays(base.student, base.term, base.phase, ITEMS, base.scores, GOALS,
+                                phases=base.phases, codes=codes)
+    ref = reference(base)
+    for g in goal_scores(survey):
+        r = ref[g.term, g.goal]
+        assert sorted(g.students.tolist()) == sorted(r["students"])
+        got = dict(zip(g.students.tolist(), g.values.tolist()))
+        assert got == dict(zip(r["students"], r["values"].tolist()))
