@@ -23,7 +23,7 @@ import stat
 import sys
 import sysconfig
 
-__all__ = ["tree_sources", "build_tree", "WORK_FOLDER"]
+__all__ = ["tree_sources", "build_tree", "batch_root", "WORK_FOLDER"]
 
 WORK_FOLDER = "/tmp"
 """Folder inside the tree that holds the sandboxes' working folders."""
@@ -38,8 +38,17 @@ def _under(path, roots):
     return any(path == r or path.startswith(r.rstrip("/") + "/") for r in roots)
 
 
-def tree_sources():
+def tree_sources(path=None):
     """Folders and files the tree holds: packages, compiled modules, shared libraries.
+
+    Parameters
+    ----------
+    path : list of str, optional
+        Module folders of the process the tree is for (its ``PYTHONPATH``), when that
+        process is not this one: the sources are then those folders and the interpreter's
+        own, all known before it imports anything. None: this process's ``sys.path`` and
+        the folders of the top-level modules it imported (an editable install's finder
+        imports from elsewhere), which may add to the former.
 
     Returns
     -------
@@ -51,8 +60,11 @@ def tree_sources():
     stdlib = os.path.realpath(paths["stdlib"])
     wanted = {paths["purelib"], paths["platlib"], os.path.join(paths["platstdlib"], "lib-dynload")}
     wanted |= set(site.getsitepackages())
-    wanted |= {p for p in sys.path if p and os.path.isdir(p) and p != os.getcwd()}
-    for name, module in list(sys.modules.items()):
+    # the process's working folder (``python -m``'s first path) is never a source: it may
+    # be the course folder the submissions lie in
+    wanted |= {p for p in (sys.path if path is None else path)
+               if p and os.path.isdir(p) and os.path.realpath(p) != os.path.realpath(os.getcwd())}
+    for name, module in list(sys.modules.items()) if path is None else ():
         f = getattr(module, "__file__", None)
         if "." not in name and f:
             wanted.add(os.path.dirname(os.path.abspath(f)))
@@ -71,6 +83,15 @@ def tree_sources():
             continue          # only the multiarch library folder, not every package's data
         real.add(r)
     return sorted(p for p in real if not any(p != q and p.startswith(q.rstrip("/") + "/") for q in real))
+
+
+def batch_root(scratch):
+    """Where a batch's tree is built in the fork server's folder ``scratch`` (one per server).
+
+    The grader builds it there while the server preloads, and the server completes it
+    (:func:`build_tree`); the server removes the folder holding it when it stops.
+    """
+    return os.path.join(scratch, "grader-tree", "root")
 
 
 def _key(sources, hidden):
@@ -139,48 +160,62 @@ def _place(src, mode, root, hidden, counts):
             _place(entry.path, entry_mode, root, hidden, counts)
 
 
-def build_tree(root, hidden):
-    """Build (or reuse) the tree at ``root``; return its description.
+def build_tree(root, hidden, sources=None):
+    """Build (or reuse, or complete) the tree at ``root``; return its description.
 
     Parameters
     ----------
     root : str
-        Folder to build in (created, mode 0755); a tree already there with the same
-        sources and hidden paths is reused, any other is replaced.
+        Folder to build in (created, mode 0755). A tree already there with the same
+        sources and hidden paths is reused; one with the same hidden paths whose sources
+        all lie in ``sources`` gets only what it lacks (a tree built while the fork server
+        preloaded, from :func:`tree_sources` given the server's path); any other is replaced.
     hidden : iterable of str
         Paths never linked (lab folder, grader package, outputs, submissions, forbidden
         sources).
+    sources : list of str, optional
+        What to link, as :func:`tree_sources` returns it; None: this process's sources.
 
     Returns
     -------
     dict
-        ``root``, ``files`` (linked), ``reused`` (bool), ``sources``.
+        ``root``, ``files`` (linked), ``sources``, ``hidden``; ``reused`` (the tree already
+        there was kept) and ``added`` (the sources linked now).
     """
     hidden = sorted({os.path.realpath(h) for h in hidden} | {os.path.realpath(root)})
-    sources = tree_sources()
+    sources = tree_sources() if sources is None else sources
     key = _key(sources, hidden)
     manifest = os.path.join(root, MANIFEST)
     try:
         with open(manifest) as fh:
             old = json.load(fh)
-        if old.get("key") == key:
-            return dict(old, reused=True)
     except (OSError, ValueError):
-        pass
-    if os.path.isdir(root):
-        shutil.rmtree(root)
-    os.makedirs(root, mode=0o755)
-    os.chmod(root, 0o755)
+        old = {}
+    if old.get("key") == key:
+        return dict(old, reused=True, added=[])
     counts = {"files": 0, "hidden": 0}
-    for src in sources:
+    kept = old.get("hidden") == hidden and "sources" in old \
+        and all(_under(s, sources) for s in old["sources"])
+    if kept:
+        # built with the same hidden paths from sources all kept: link the sources it lacks
+        # (an existing entry is left as it is), so the tree is what a new build would be
+        counts["files"] = old.get("files", 0)
+        todo = [s for s in sources if not _under(s, old["sources"])]
+    else:
+        if os.path.isdir(root):
+            shutil.rmtree(root)
+        os.makedirs(root, mode=0o755)
+        os.chmod(root, 0o755)
+        todo = sources
+    for src in todo:
         _add(src, root, hidden, counts)
     for empty in EMPTY_DIRS:      # present, as on any system, and empty: no /proc is mounted
         os.makedirs(root + empty, mode=0o555, exist_ok=True)
     work = root + WORK_FOLDER
     os.makedirs(work, mode=0o711, exist_ok=True)
     os.chmod(work, 0o711)     # sandboxes may enter their own folder, never list the others
-    info = {"key": key, "root": root, "files": counts["files"], "sources": sources}
+    info = {"key": key, "root": root, "files": counts["files"], "sources": sources, "hidden": hidden}
     with open(manifest, "w") as fh:
         json.dump(info, fh)
     os.chmod(manifest, 0o600)
-    return dict(info, reused=False)
+    return dict(info, reused=kept, added=todo)

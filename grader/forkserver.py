@@ -184,9 +184,10 @@ class ForkServer:
     tier : str, optional
         Isolation tier of every sandbox (:mod:`grader.isolation`); None: as before tiers.
     hide : list of str or None
-        Paths the container tier's chroot tree leaves out. None: not known yet, the
-        constructor returns at once and :meth:`ready` sends them; the server preloads
-        meanwhile (while the grader loads the lab, on another core).
+        Paths the container tier's chroot tree leaves out, sent once the server runs
+        (while it preloads, this process builds that tree: :meth:`ready`). None: not known
+        yet, the constructor returns at once and :meth:`ready` sends them; the server
+        preloads meanwhile (while the grader loads the lab, on another core).
     warm : str
         Statements the server runs once after preloading (``Lab.warm``); every sandbox
         inherits what they compiled.
@@ -219,11 +220,14 @@ class ForkServer:
                    **{k: os.environ[k] for k in PASSED_ENV if k in os.environ})
         env["PYTHONPATH"] = os.pathsep.join([_package_root()] + list(python_path)
                                             + [os.environ.get("PYTHONPATH", "")]).rstrip(os.pathsep)
-        # the container tier's kept tree travels in the config: the server's environment is minimal
+        self._module_path = env["PYTHONPATH"].split(os.pathsep)
+        # the container tier's kept tree travels in the config: the server's environment is
+        # minimal. The hidden paths always come later (ready()): the grader builds a batch's
+        # tree meanwhile, and the server must not begin the same one
+        self._kept_tree = os.environ.get("GRADER_TREE")
         config = json.dumps({"preload": list(preload), "python_path": list(python_path),
-                             "tier": tier, "hide": None if hide is None else list(hide),
-                             "tree": os.environ.get("GRADER_TREE"), "scratch": self._confdir,
-                             "warm": warm})
+                             "tier": tier, "tree": self._kept_tree,
+                             "scratch": self._confdir, "warm": warm})
         self.proc = subprocess.Popen(
             [sys.executable, "-m", "grader.forkserver", str(child_sock.fileno()), config],
             pass_fds=(child_sock.fileno(),), env=env, stdin=subprocess.DEVNULL,
@@ -234,9 +238,9 @@ class ForkServer:
         child_sock.close()
         self.sock = parent_sock
         self.preload_failed, self.warm_failed = {}, None
-        self._hide_pending, self._ready = hide is None, False
+        self._hide_pending, self._ready = True, False
         if hide is not None:
-            self.ready()
+            self.ready(hide)
 
     def ready(self, hide=()):
         """Wait until the server has preloaded and is ready to fork; return the server.
@@ -244,8 +248,8 @@ class ForkServer:
         Parameters
         ----------
         hide : list of str
-            The container tier's hidden paths, sent when the server was started without them
-            (ignored otherwise).
+            The container tier's hidden paths, when the server was started without them
+            (``hide=None``); ignored once they were sent.
 
         Raises
         ------
@@ -254,6 +258,8 @@ class ForkServer:
         """
         if self._ready:
             return self
+        if self._hide_pending:
+            self._begin_tree(hide)
         self.sock.settimeout(START_TIMEOUT)
         try:
             if self._hide_pending:
@@ -279,6 +285,31 @@ class ForkServer:
         self.sock.settimeout(None)
         self._ready = True
         return self
+
+    def _begin_tree(self, hide):
+        """Build the container tier's batch tree here, while the server preloads.
+
+        A tree is some 30,000 links, a second of the kernel's time that the server would
+        otherwise spend after its imports, before the first sandbox. The sources are the
+        server's as far as they are known before it imports anything (its module path and
+        the interpreter's folders); the server links what its imports add and uses this
+        tree only when it was built with the same hidden paths
+        (:func:`grader.chroot_tree.build_tree`). A kept tree (``GRADER_TREE``) is left to
+        the server, which reuses it.
+
+        Parameters
+        ----------
+        hide : list of str
+            The hidden paths the server is about to be sent.
+        """
+        if self.needs["tier"] != "container" or self._kept_tree:
+            return
+        from . import chroot_tree
+        try:
+            chroot_tree.build_tree(chroot_tree.batch_root(self._confdir), hide,
+                                   chroot_tree.tree_sources(self._module_path))
+        except OSError as exc:        # the server builds it then, or says why it cannot
+            log.info("the batch tree was left to the fork server: %s", exc)
 
     def spawn(self, *, limits, hide, isolate=True, drop=True):
         """Fork a new sandbox; return its :class:`Sandbox` handle.
@@ -433,12 +464,12 @@ def main(argv=None):
     if os.geteuid() == 0:
         sandbox.scan_shared_folders()
         sandbox.allow_list()      # computed once here, inherited by every sandbox
-    if config["hide"] is None:          # the grader sends them once it has loaded the lab
-        head = _recv_exact(sock, 4)
-        body = _recv_exact(sock, int.from_bytes(head, "big")) if head else None
-        if body is None:
-            return
-        config["hide"] = json.loads(body)
+    # the grader sends the hidden paths once it has loaded the lab (see ForkServer.ready)
+    head = _recv_exact(sock, 4)
+    body = _recv_exact(sock, int.from_bytes(head, "big")) if head else None
+    if body is None:
+        return
+    config["hide"] = json.loads(body)
     isolation.prepare_server(config)
     import gc
     gc.collect()

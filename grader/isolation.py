@@ -405,8 +405,9 @@ def prepare_server(config):
     Parameters
     ----------
     config : dict
-        The server's configuration (``tier``, ``hide``; ``tree`` to reuse a folder, else a
-        temporary tree in ``scratch``, the folder its grader removes).
+        The server's configuration (``tier``, ``hide``; ``tree`` to reuse a folder, else the
+        batch's tree in ``scratch``, the folder its grader removes; see
+        :func:`grader.chroot_tree.batch_root`).
 
     Returns
     -------
@@ -421,8 +422,8 @@ def prepare_server(config):
         return None
     root = config.get("tree")         # the parent's GRADER_TREE (see ForkServer)
     if not root:
-        _SERVER["temp"] = tempfile.mkdtemp(prefix="grader-tree-", dir=config.get("scratch"))
-        root = os.path.join(_SERVER["temp"], "root")
+        root = chroot_tree.batch_root(config["scratch"])     # maybe begun by the grader
+        _SERVER["temp"] = os.path.dirname(root)
     info = chroot_tree.build_tree(root, config.get("hide", ()))
     _SERVER["tree"] = info["root"]
     return info

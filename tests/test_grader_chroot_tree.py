@@ -69,6 +69,67 @@ def test_a_tree_is_reused_while_its_hidden_paths_are_the_same_and_rebuilt_otherw
     assert not os.path.exists(root + str(src / "pkg" / "secret"))
 
 
+def test_a_tree_of_fewer_sources_is_completed_to_what_a_new_build_holds_and_replaced_otherwise(tmp_path, sources):
+    src, alone, hidden = sources
+    extra = tmp_path / "extra"
+    (extra / "deep").mkdir(parents=True)
+    (extra / "deep" / "c.py").write_text("c = 3\n")
+    (extra / "secret.txt").write_text("hidden too\n")
+    hidden = hidden + [str(extra / "secret.txt")]
+    first = [str(src / "pkg")]
+    full = sorted([str(src / "pkg"), str(alone), str(extra)])
+    fresh = chroot_tree.build_tree(str(tmp_path / "fresh"), hidden, full)
+    root = str(tmp_path / "tree")
+    chroot_tree.build_tree(root, hidden, first)
+    marker = os.path.join(root, "kept")          # gone if the tree were built anew
+    open(marker, "w").close()
+    done = chroot_tree.build_tree(root, hidden, full)
+    assert done["reused"] and sorted(done["added"]) == sorted([str(alone), str(extra)])
+    assert os.path.exists(marker)
+    os.unlink(marker)
+    assert _entries(root) == _entries(str(tmp_path / "fresh")) and done["files"] == fresh["files"] == 4
+    assert not os.path.exists(root + str(extra / "secret.txt"))
+    assert chroot_tree.build_tree(root, hidden, full)["added"] == []      # now the same key
+    # another hidden path, or a source no longer wanted: built anew, without what it lacks
+    again = chroot_tree.build_tree(root, hidden[1:], full)
+    assert not again["reused"] and os.path.exists(root + str(src / "pkg" / "secret" / "key.txt"))
+    last = chroot_tree.build_tree(root, hidden[1:], [str(alone)])
+    assert not last["reused"] and not os.path.exists(root + str(src / "pkg"))
+
+
+@pytest.mark.skipif("container" not in isolation.available_tiers(), reason="the container tier needs root")
+def test_the_grader_begins_the_batch_tree_and_the_server_keeps_and_completes_it(monkeypatch, tmp_path):
+    # the server links what its imports add to the grader's part: the tree is a new build's
+    monkeypatch.delenv("GRADER_TREE", raising=False)
+    import _pytest
+    import numpy
+    hidden = [os.path.dirname(_pytest.__file__)]
+    server = ForkServer(preload=["json", "numpy"], tier="container", hide=None)
+    begin = server._begin_tree
+    root = chroot_tree.batch_root(server._confdir)
+
+    def begin_and_mark(hide):
+        begin(hide)
+        open(os.path.join(root, "kept"), "w").close()    # a new build would remove it
+
+    monkeypatch.setattr(server, "_begin_tree", begin_and_mark)
+    try:
+        server.ready(hidden)
+        with open(os.path.join(root, chroot_tree.MANIFEST)) as fh:
+            sources = __import__("json").load(fh)["sources"]
+        assert os.path.exists(os.path.join(root, "kept"))
+        os.unlink(os.path.join(root, "kept"))
+        begun = chroot_tree.tree_sources(server._module_path)
+        assert all(chroot_tree._under(s, sources) for s in begun)
+        assert chroot_tree._under(os.path.dirname(numpy.__file__), sources)
+        fresh = chroot_tree.build_tree(str(tmp_path / "fresh"), hidden, sources)
+        assert _entries(root) == _entries(str(tmp_path / "fresh"))
+        assert fresh["files"] > 1000
+        assert not os.path.lexists(root + hidden[0])
+    finally:
+        server.close()
+
+
 @pytest.mark.skipif("container" not in isolation.available_tiers(), reason="the container tier needs root")
 @pytest.mark.parametrize("killed", [False, True])
 def test_a_batch_tree_is_removed_when_its_server_stops_or_is_killed(monkeypatch, killed):
@@ -77,7 +138,7 @@ def test_a_batch_tree_is_removed_when_its_server_stops_or_is_killed(monkeypatch,
     monkeypatch.delenv("GRADER_TREE", raising=False)
     server = ForkServer(preload=["json"], tier="container", hide=[])
     try:
-        trees = glob.glob(os.path.join(server._confdir, "grader-tree-*", "root"))
+        trees = glob.glob(os.path.join(server._confdir, "grader-tree", "root"))
         assert len(trees) == 1 and os.path.isdir(trees[0] + chroot_tree.WORK_FOLDER)
         if killed:
             server.proc.kill()
@@ -95,7 +156,7 @@ def test_after_shutdown_the_server_removes_its_tree_itself_and_forks_no_more(mon
     monkeypatch.delenv("GRADER_TREE", raising=False)
     server = ForkServer(preload=["json"], tier="container", hide=[])
     try:
-        trees = glob.glob(os.path.join(server._confdir, "grader-tree-*", "root"))
+        trees = glob.glob(os.path.join(server._confdir, "grader-tree", "root"))
         assert len(trees) == 1
         server.shutdown()
         assert server.proc.wait(timeout=60) == 0
