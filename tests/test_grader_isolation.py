@@ -266,18 +266,20 @@ def _usable_as(uid, paths):
     return _in_child(body) is True
 
 
-def _unprivileged_python(uid=UNPRIVILEGED):
+def _unprivileged_python(root, uid=UNPRIVILEGED):
     """Return ``(argv0, PYTHONPATH, why)``: an interpreter ``uid`` can run with this environment.
 
     This interpreter first; where it lives in a folder that user cannot enter (a pyenv under
     /root, say), another of the same version outside it (Debian's /usr/bin/python3.X), run
     with this environment's site-packages on its path (same version: the compiled modules
-    load). ``argv0`` is None, and ``why`` says exactly why, when neither can be used.
+    load). ``root`` is the checkout or its linked copy (:func:`_linked_checkout`), whose
+    site-packages are used when this environment's lie in the checkout. ``argv0`` is None,
+    and ``why`` says exactly why, when neither can be used.
     """
     import sysconfig
-    site_dirs = sorted({sysconfig.get_paths()[k] for k in ("purelib", "platlib")})
-    path = os.pathsep.join([str(REPO), str(REPO / "tests")] + site_dirs)
-    needed = [str(REPO), str(REPO / "tests"), os.path.dirname(confine.__file__)] + site_dirs
+    site_dirs = sorted({_moved(sysconfig.get_paths()[k], root) for k in ("purelib", "platlib")})
+    path = os.pathsep.join([str(root), str(root / "tests")] + site_dirs)
+    needed = [str(root), str(root / "tests"), _moved(os.path.dirname(confine.__file__), root)] + site_dirs
     if not _usable_as(uid, needed):
         return None, path, (f"uid {uid} cannot read the checkout or this environment's site-packages "
                             f"({', '.join(needed)})")
@@ -301,6 +303,33 @@ def _unprivileged_python(uid=UNPRIVILEGED):
     return None, path, "; ".join(why)
 
 
+def _moved(path, root):
+    """``path`` as it lies under ``root``, when it lies in the checkout; else unchanged."""
+    inside = Path(path).resolve()
+    return str(root / inside.relative_to(REPO)) if inside.is_relative_to(REPO) else str(inside)
+
+
+def _linked_checkout():
+    """A copy of the checkout that uid 65534 can enter, made of hard links, or None.
+
+    A fresh clone in ``mktemp -d`` (as CI makes one) is root's only (0700), and so is the
+    environment installed in it; its files are world-readable. ``cp -al`` recreates the
+    folders (the copy's top one opened to all) and links every file (same inode and mode,
+    no data copied), so the unprivileged grader runs the very code under test.
+    """
+    import shutil
+    import tempfile
+    farm = Path(tempfile.mkdtemp(prefix="grader-nonroot-checkout-"))
+    copy = farm / "repo"
+    run = subprocess.run(["cp", "-al", str(REPO), str(copy)], capture_output=True, timeout=300)
+    if run.returncode != 0:        # another file system, or no cp: the tests say so and skip
+        shutil.rmtree(farm, ignore_errors=True)
+        return None
+    os.chmod(farm, 0o755)
+    os.chmod(copy, 0o755)
+    return copy
+
+
 def _user_env(path, home, tier=None):
     env = {k: v for k, v in os.environ.items() if k not in (isolation.ENV_VAR, "VIRTUAL_ENV")}
     env.update(PYTHONPATH=path, HOME=home, PYTHONNOUSERSITE="1", MPLBACKEND="Agg")
@@ -311,13 +340,25 @@ def _user_env(path, home, tier=None):
 
 @pytest.fixture(scope="module")
 def unprivileged():
-    """``(argv0, PYTHONPATH)`` of an interpreter uid 65534 can run, or the test is skipped."""
+    """``(argv0, PYTHONPATH, checkout)`` of an interpreter uid 65534 can run, or the test is skipped.
+
+    ``checkout`` is this checkout, or its linked copy when uid 65534 cannot enter it.
+    """
     if os.geteuid() != 0:
         pytest.skip("the test becomes an unprivileged user from root")
-    exe, path, why = _unprivileged_python()
-    if exe is None:
-        pytest.skip(f"no interpreter uid {UNPRIVILEGED} can run with this environment: {why}")
-    return exe, path
+    root = copy = None
+    if not _usable_as(UNPRIVILEGED, [str(REPO)]):
+        copy = _linked_checkout()
+    try:
+        root = copy or REPO
+        exe, path, why = _unprivileged_python(root)
+        if exe is None:
+            pytest.skip(f"no interpreter uid {UNPRIVILEGED} can run with this environment: {why}")
+        yield exe, path, root
+    finally:
+        if copy is not None:
+            import shutil
+            shutil.rmtree(copy.parent, ignore_errors=True)
 
 
 def _kernel_gives_user_namespaces():
@@ -331,7 +372,7 @@ def _kernel_gives_user_namespaces():
 
 
 def test_an_unprivileged_user_is_told_its_tier_and_what_it_promises(unprivileged):
-    exe, path = unprivileged
+    exe, path, _ = unprivileged
     run = subprocess.run([exe, "-m", "grader", "doctor"], capture_output=True, text=True, timeout=120,
                          env=_user_env(path, "/tmp"), preexec_fn=_as_user)
     assert run.returncode == 0, run.stderr
@@ -352,7 +393,7 @@ def _grade_as_user(unprivileged, names, tier=None):
     """Grade corpus submissions as uid 65534 (tier forced or chosen); return results by student."""
     import shutil
     import tempfile
-    exe, path = unprivileged
+    exe, path, root = unprivileged
     # a fresh folder straight under /tmp: pytest's own temporary folders are root's only
     work = Path(tempfile.mkdtemp(prefix="grader-nonroot-"))
     try:
@@ -361,7 +402,7 @@ def _grade_as_user(unprivileged, names, tier=None):
         subs.mkdir()
         for name in names:
             write_notebook(subs / f"{name}.ipynb", hostile_notebook(CORPUS_DIR / f"{name}.cells"))
-        run = subprocess.run([exe, "-m", "grader", "-q", "grade", str(LAB_DIR), str(subs), "--out",
+        run = subprocess.run([exe, "-m", "grader", "-q", "grade", _moved(LAB_DIR, root), str(subs), "--out",
                               str(work / "out"), "--jobs", "2", "--timeout", "6", "--memory", "256"],
                              capture_output=True, text=True, env=_user_env(path, str(work), tier),
                              preexec_fn=_as_user, timeout=900)
