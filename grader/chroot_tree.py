@@ -58,7 +58,10 @@ def tree_sources(path=None):
     """
     paths = sysconfig.get_paths()
     stdlib = os.path.realpath(paths["stdlib"])
-    wanted = {paths["purelib"], paths["platlib"], os.path.join(paths["platstdlib"], "lib-dynload")}
+    # the compiled standard modules lie in the base interpreter's folder, not a venv's
+    base = sysconfig.get_path("platstdlib", vars={"platbase": sys.base_exec_prefix,
+                                                  "installed_platbase": sys.base_exec_prefix})
+    wanted = {paths["purelib"], paths["platlib"], os.path.join(base, "lib-dynload")}
     wanted |= set(site.getsitepackages())
     # the process's working folder (``python -m``'s first path) is never a source: it may
     # be the course folder the submissions lie in
