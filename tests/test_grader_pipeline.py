@@ -186,8 +186,11 @@ def test_ctrl_c_mid_batch_stores_no_row_its_sandboxes_did_not_finish(tmp_path):
     slow = "import math, time\ndef root(x, k):\n    time.sleep(1.5)\n    return math.sqrt(x) * k"
     subs = _submissions(tmp_path / "subs", amy=slow, bob=slow)
     out = tmp_path / "out"
+    # Ctrl-C as a terminal gives it: a child that inherits an ignored SIGINT (from a test
+    # runner's worker) would never see it, and Python installs no handler then
     proc = subprocess.Popen([sys.executable, "-m", "grader", "-q", "grade", lab, subs, "--out", str(out)],
-                            start_new_session=True, stderr=subprocess.DEVNULL)
+                            start_new_session=True, stderr=subprocess.DEVNULL,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     deadline = time.monotonic() + 30
     while not (out / "results").is_dir() and time.monotonic() < deadline:
         time.sleep(0.05)
