@@ -32,10 +32,14 @@ from .compare import describe_type
 from .figure_check import FIGURE_KINDS, figure_brief, figure_markdown
 from .manual_results import manual_feedback, score_line
 
-__all__ = ["question_text", "student_markdown", "plain", "KIND_TEXT", "MAX_STORED"]
+__all__ = ["question_text", "student_markdown", "plain", "KIND_TEXT", "MAX_STORED", "INPUT_STORED"]
 
 MAX_STORED = 100_000
 """Most numbers of one value kept in a results file; a larger value is described instead."""
+INPUT_STORED = 1_000
+"""Most numbers of one input of a case kept in a results file. The inputs are the lab's
+(its version and the student's seed give them again), the same in every student's file:
+a lab whose cases take long signals stored them 300 times over in a batch of 300."""
 
 KIND_TEXT = {
     "ok": "passed", "wrong_value": "wrong value", "wrong_type": "wrong type",
@@ -59,13 +63,23 @@ def _size(value, limit):
     return 1
 
 
-def plain(value):
+def plain(value, limit=MAX_STORED):
     """Return a JSON-friendly rendering of a decoded value (for results files).
 
-    A value of more than :data:`MAX_STORED` numbers is kept as its description only.
+    Parameters
+    ----------
+    value : object
+        A decoded value.
+    limit : int
+        A value of more numbers than this is kept as its description only
+        (:data:`MAX_STORED`; :data:`INPUT_STORED` for a case's inputs).
+
+    Returns
+    -------
+    object
     """
-    if _size(value, MAX_STORED) > MAX_STORED:
-        return f"{describe_type(value)}: not stored (more than {MAX_STORED} values)"
+    if _size(value, limit) > limit:
+        return f"{describe_type(value)}: not stored (more than {limit} values)"
     return _plain(value)
 
 

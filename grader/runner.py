@@ -21,7 +21,7 @@ from .assign import IDENTITY_KEY
 from .cases import case_inputs, fill_expected, submission_seed
 from .compare import Verdict, judge
 from .errors import AuthoringError, MasterError, ProtocolError, SandboxError, SubmissionError
-from .feedback import plain
+from .feedback import INPUT_STORED, plain
 from .figure_check import NO_FIGURE, FigureCheck, stored
 from .forbidden import scan_cells
 from .forkserver import SandboxCrash, SandboxTimeout
@@ -425,7 +425,8 @@ def _judge_question(question, answer, specs, forbidden_hits, settings, exit_text
         passed += verdict.passed
         out["cases"].append({"name": spec.name, "group": spec.group, "label": spec.label,
                              "passed": verdict.passed, "kind": verdict.kind, "message": verdict.message,
-                             "args": plain(list(spec.args)), "kwargs": plain(spec.kwargs),
+                             "args": [plain(a, INPUT_STORED) for a in spec.args],
+                             "kwargs": {k: plain(v, INPUT_STORED) for k, v in spec.kwargs.items()},
                              "expected": plain(stored(spec.expected, spec.group == "public")),
                              "obtained": plain(stored(obtained, spec.group == "public")),
                              "tolerance": question.compare.describe() if spec.group == "public" else None})

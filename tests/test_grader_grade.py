@@ -462,3 +462,30 @@ def test_gradescope_groups_split_the_questions_own_score(credit, passed, score, 
     tests = _group_tests(_question_result(score, passed, ["public"] * 2 + ["hidden"] * 2), question)
     assert tuple(t["score"] for t in tests) == expected
     assert sum(t["score"] for t in tests) == pytest.approx(score)
+
+
+def test_a_results_file_keeps_short_inputs_and_describes_long_ones_but_keeps_long_outputs(tmp_path):
+    # a case's inputs are the lab's, the same in every student's file: one of more than
+    # INPUT_STORED numbers is described; the student's output is kept whole
+    from grader.feedback import INPUT_STORED
+    lab = tmp_path / "lab"
+    lab.mkdir()
+    n = INPUT_STORED + 1
+    (lab / "exercises.py").write_text(
+        "import numpy as np\nfrom grader.compare import Array\nfrom grader.exercise import Case, Lab, Question\n"
+        "def ref(signal, gain, short):\n    return np.asarray(signal) * gain\n"
+        "LAB = Lab(name='one', seed='s', questions=[Question('q1', function='scale', points=1, "
+        f"reference=ref, compare=Array(), public=[Case(np.arange({n}.0), 2.0, short=[1.0, 2.0])])])\n")
+    solution = "import numpy as np\ndef scale(signal, gain, short):\n    return np.asarray(signal) * gain"
+    master = {"cells": [{"cell_type": "code", "metadata": {}, "outputs": [], "execution_count": None,
+                         "source": "# QUESTION q1\n" + solution}],
+              "metadata": {}, "nbformat": 4, "nbformat_minor": 4}
+    (lab / "master.ipynb").write_text(json.dumps(master))
+    sub = tmp_path / "amy.ipynb"
+    sub.write_text(json.dumps(master))
+    grade(str(lab), [str(sub)], out=tmp_path / "out", progress=False)
+    case = json.loads((tmp_path / "out" / "results" / "amy.json").read_text())["questions"][0]["cases"][0]
+    assert case["passed"]
+    assert case["args"] == [f"array of shape ({n},): not stored (more than {INPUT_STORED} values)", 2.0]
+    assert case["kwargs"] == {"short": [1.0, 2.0]}
+    assert case["obtained"] == [2.0 * i for i in range(n)] == case["expected"]
