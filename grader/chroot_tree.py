@@ -201,7 +201,9 @@ def build_tree(root, hidden, sources=None):
         and all(_under(s, sources) for s in old["sources"])
     if kept:
         # built with the same hidden paths from sources all kept: link the sources it lacks
-        # (an existing entry is left as it is), so the tree is what a new build would be
+        # (an existing entry is left as it is), so the tree is what a new build would be.
+        # Its manifest goes first: a completion cut short leaves a tree the next build replaces
+        os.unlink(manifest)
         counts["files"] = old.get("files", 0)
         todo = [s for s in sources if not _under(s, old["sources"])]
     else:
@@ -218,7 +220,7 @@ def build_tree(root, hidden, sources=None):
     os.makedirs(work, mode=0o711, exist_ok=True)
     os.chmod(work, 0o711)     # sandboxes may enter their own folder, never list the others
     info = {"key": key, "root": root, "files": counts["files"], "sources": sources, "hidden": hidden}
-    with open(manifest, "w") as fh:
+    # root's only from its creation: another batch's sandboxes may run in a kept tree
+    with open(manifest, "w", opener=lambda path, flags: os.open(path, flags, 0o600)) as fh:
         json.dump(info, fh)
-    os.chmod(manifest, 0o600)
     return dict(info, reused=kept, added=todo)

@@ -1,0 +1,61 @@
+"""The container tier's tree holds nothing a new build would leave out (grader.chroot_tree).
+
+A tree is reused (same key) or completed (same hidden paths, fewer sources) instead of being
+built anew: each test makes a tree that way and compares it with a new build in another
+folder, which is the tree's definition.
+"""
+
+import errno
+import os
+
+import pytest
+
+from grader import chroot_tree
+
+
+@pytest.fixture
+def folders(tmp_path):
+    """Two source folders: ``pkg`` (a module, a private folder) and ``extra`` (two modules)."""
+    pkg, extra = tmp_path / "src" / "pkg", tmp_path / "extra"
+    (pkg / "private").mkdir(parents=True)
+    (pkg / "a.py").write_text("a = 1\n")
+    # a readable file in a folder only its owner may enter: no one else could read it
+    (pkg / "private" / "token.txt").write_text("secret\n")
+    os.chmod(pkg / "private", 0o700)
+    extra.mkdir()
+    for name in ("c.py", "d.py"):
+        (extra / name).write_text(f"{name[0]} = 3\n")
+    return pkg, extra
+
+
+def _entries(root):
+    found = set()
+    for folder, dirs, files in os.walk(root):
+        found.update(os.path.relpath(os.path.join(folder, n), root) for n in dirs + files)
+    return found - {chroot_tree.MANIFEST}
+
+
+def test_a_completion_cut_short_is_not_reused_as_the_tree_it_began_from(tmp_path, folders, monkeypatch):
+    # a kept tree (GRADER_TREE) being completed when the disk fills or the grader is killed:
+    # the next batch with the first sources must not find the part it linked of the others
+    pkg, extra = folders
+    root = str(tmp_path / "tree")
+    chroot_tree.build_tree(root, [], [str(pkg)])
+    link = chroot_tree._link_file
+
+    def full_at_last(src, dst):
+        if os.path.basename(src) == "z.py":
+            raise OSError(errno.ENOSPC, "No space left on device")
+        link(src, dst)
+
+    later = tmp_path / "later"           # linked after extra: extra is whole when it fails
+    later.mkdir()
+    (later / "z.py").write_text("z = 0\n")
+    monkeypatch.setattr(chroot_tree, "_link_file", full_at_last)
+    with pytest.raises(OSError):
+        chroot_tree.build_tree(root, [], sorted([str(pkg), str(extra), str(later)]))
+    monkeypatch.setattr(chroot_tree, "_link_file", link)
+    chroot_tree.build_tree(root, [], [str(pkg)])
+    chroot_tree.build_tree(str(tmp_path / "fresh"), [], [str(pkg)])
+    assert _entries(root) == _entries(str(tmp_path / "fresh"))
+    assert not os.path.lexists(root + str(extra / "c.py"))
