@@ -98,7 +98,8 @@ def batch_root(scratch):
 
 
 def _key(sources, hidden):
-    inside = sorted(h for h in hidden if _under(h, sources))    # only these change the tree
+    # only these change the tree: those inside a source, and those holding one (left out whole)
+    inside = sorted(h for h in hidden if _under(h, sources) or any(_under(s, (h,)) for s in sources))
     blob = json.dumps({"sources": sources, "hidden": inside, "python": sys.version}).encode()
     return hashlib.sha256(blob).hexdigest()[:16]
 

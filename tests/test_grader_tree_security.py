@@ -59,3 +59,14 @@ def test_a_completion_cut_short_is_not_reused_as_the_tree_it_began_from(tmp_path
     chroot_tree.build_tree(str(tmp_path / "fresh"), [], [str(pkg)])
     assert _entries(root) == _entries(str(tmp_path / "fresh"))
     assert not os.path.lexists(root + str(extra / "c.py"))
+
+
+def test_a_tree_is_not_reused_once_a_folder_holding_a_source_is_hidden(tmp_path, folders):
+    # the key counted only hidden paths inside the sources: hiding the folder a source lies
+    # in (a lab folder holding its python_path) left the tree, and the source, as they were
+    pkg, _ = folders
+    root = str(tmp_path / "tree")
+    chroot_tree.build_tree(root, [], [str(pkg)])
+    info = chroot_tree.build_tree(root, [str(pkg.parent)], [str(pkg)])
+    assert not info["reused"]
+    assert not os.path.lexists(root + str(pkg / "a.py"))
