@@ -3,11 +3,12 @@
 Docker's default seccomp profile (Gradescope's containers) refuses ``mount`` and
 ``unshare``, so the allow-listed root of the full sandbox (read-only bind mounts) cannot
 be built there; ``chroot`` is still allowed. This module builds the same idea from hard
-links: each folder of :func:`tree_sources` is recreated under a new root, every regular
-file in it is linked (the same inode: no copy, same owner and mode), a symbolic link is
-recreated as it is, and nothing under a hidden path is entered. The student, once
-chrooted and without privilege, can read what it could read before in those folders and
-nothing else; it cannot write any of it (root owns the files).
+links: each folder of :func:`tree_sources` is recreated under a new root (one that others
+may not enter or list stays so), every regular file in it is linked (the same inode: no
+copy, same owner and mode), a symbolic link is recreated as it is, and nothing under a
+hidden path is entered. The student, once chrooted and without privilege, can read what
+it could read before in those folders and nothing else; it cannot write any of it (root
+owns the folders, no file is its own or writable by others).
 
 The pure-Python standard library is not linked: the sandbox serves it from memory
 (:func:`grader.worker.cache_stdlib`); its compiled modules (``lib-dynload``) are.
@@ -28,6 +29,8 @@ __all__ = ["tree_sources", "build_tree", "batch_root", "WORK_FOLDER"]
 WORK_FOLDER = "/tmp"
 """Folder inside the tree that holds the sandboxes' working folders."""
 MANIFEST = ".grader-tree.json"
+FORMAT = 2
+"""How a tree is built (folder modes kept since 2): a tree of another format is built anew."""
 EMPTY_DIRS = ("/proc", "/dev", "/home")
 LIBRARY_DIRS = ("/lib64", "/lib", "/usr/lib", "/usr/lib64", "/usr/local/lib")
 ETC_FILES = ("/etc/passwd", "/etc/group", "/etc/nsswitch.conf", "/etc/localtime", "/etc/ld.so.cache",
@@ -100,7 +103,8 @@ def batch_root(scratch):
 def _key(sources, hidden):
     # only these change the tree: those inside a source, and those holding one (left out whole)
     inside = sorted(h for h in hidden if _under(h, sources) or any(_under(s, (h,)) for s in sources))
-    blob = json.dumps({"sources": sources, "hidden": inside, "python": sys.version}).encode()
+    blob = json.dumps({"sources": sources, "hidden": inside, "python": sys.version,
+                       "format": FORMAT}).encode()
     return hashlib.sha256(blob).hexdigest()[:16]
 
 
@@ -146,6 +150,11 @@ def _place(src, mode, root, hidden, counts):
     elif stat.S_ISDIR(mode):      # devices, sockets, pipes: never in the tree
         try:
             os.mkdir(dst, 0o755)
+            # a folder others may not enter or list stays so: its readable files were not
+            # theirs to read (the folders above a source are opened: the interpreter's may
+            # lie in root's home)
+            if mode & 0o005 != 0o005:
+                os.chmod(dst, (stat.S_IMODE(mode) | 0o700) & 0o755)
         except FileExistsError:
             pass
         hidden = [h for h in hidden if _under(h, (src,))]
@@ -198,7 +207,7 @@ def build_tree(root, hidden, sources=None):
     if old.get("key") == key:
         return dict(old, reused=True, added=[])
     counts = {"files": 0, "hidden": 0}
-    kept = old.get("hidden") == hidden and "sources" in old \
+    kept = old.get("hidden") == hidden and old.get("format") == FORMAT and "sources" in old \
         and all(_under(s, sources) for s in old["sources"])
     if kept:
         # built with the same hidden paths from sources all kept: link the sources it lacks
@@ -220,7 +229,8 @@ def build_tree(root, hidden, sources=None):
     work = root + WORK_FOLDER
     os.makedirs(work, mode=0o711, exist_ok=True)
     os.chmod(work, 0o711)     # sandboxes may enter their own folder, never list the others
-    info = {"key": key, "root": root, "files": counts["files"], "sources": sources, "hidden": hidden}
+    info = {"key": key, "root": root, "files": counts["files"], "sources": sources, "hidden": hidden,
+            "format": FORMAT}
     # root's only from its creation: another batch's sandboxes may run in a kept tree
     with open(manifest, "w", opener=lambda path, flags: os.open(path, flags, 0o600)) as fh:
         json.dump(info, fh)

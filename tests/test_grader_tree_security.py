@@ -7,6 +7,7 @@ folder, which is the tree's definition.
 
 import errno
 import os
+import stat
 
 import pytest
 
@@ -70,3 +71,17 @@ def test_a_tree_is_not_reused_once_a_folder_holding_a_source_is_hidden(tmp_path,
     info = chroot_tree.build_tree(root, [str(pkg.parent)], [str(pkg)])
     assert not info["reused"]
     assert not os.path.lexists(root + str(pkg / "a.py"))
+
+
+def test_a_folder_others_cannot_enter_is_not_opened_to_them_in_the_tree(tmp_path, folders, monkeypatch):
+    # the student could not read token.txt before (its folder is 0700): nor in the tree
+    pkg, _ = folders
+    root = str(tmp_path / "tree")
+    # a tree kept from a version that opened every folder is built anew, not reused
+    monkeypatch.setattr(chroot_tree, "FORMAT", chroot_tree.FORMAT - 1)
+    chroot_tree.build_tree(root, [], [str(pkg)])
+    monkeypatch.undo()
+    assert not chroot_tree.build_tree(root, [], [str(pkg)])["reused"]
+    mode = stat.S_IMODE(os.stat(root + str(pkg / "private")).st_mode)
+    assert not mode & (stat.S_IXOTH | stat.S_IROTH), oct(mode)
+    assert stat.S_IMODE(os.stat(root + str(pkg)).st_mode) == 0o755      # the others as before
