@@ -66,14 +66,16 @@ def tree_sources(path=None):
                                                   "installed_platbase": sys.base_exec_prefix})
     wanted = {paths["purelib"], paths["platlib"], os.path.join(base, "lib-dynload")}
     wanted |= set(site.getsitepackages())
-    # the process's working folder (``python -m``'s first path) is never a source: it may
-    # be the course folder the submissions lie in
+    # the process's working folder (``python -m``'s first path) is never a source, nor the
+    # folder of a module imported from it: it may be the course folder the submissions lie in
+    here = os.path.realpath(os.getcwd())
     wanted |= {p for p in (sys.path if path is None else path)
-               if p and os.path.isdir(p) and os.path.realpath(p) != os.path.realpath(os.getcwd())}
+               if p and os.path.isdir(p) and os.path.realpath(p) != here}
     for name, module in list(sys.modules.items()) if path is None else ():
         f = getattr(module, "__file__", None)
-        if "." not in name and f:
-            wanted.add(os.path.dirname(os.path.abspath(f)))
+        folder = os.path.dirname(os.path.abspath(f)) if "." not in name and f else None
+        if folder and os.path.realpath(folder) != here:
+            wanted.add(folder)
     multiarch = sysconfig.get_config_var("MULTIARCH") or ""
     wanted |= {os.path.join(d, multiarch) if multiarch else d for d in LIBRARY_DIRS}
     wanted |= set(ETC_FILES)

@@ -6,8 +6,10 @@ folder, which is the tree's definition.
 """
 
 import errno
+import importlib.util
 import os
 import stat
+import sys
 
 import pytest
 
@@ -85,3 +87,17 @@ def test_a_folder_others_cannot_enter_is_not_opened_to_them_in_the_tree(tmp_path
     mode = stat.S_IMODE(os.stat(root + str(pkg / "private")).st_mode)
     assert not mode & (stat.S_IXOTH | stat.S_IROTH), oct(mode)
     assert stat.S_IMODE(os.stat(root + str(pkg)).st_mode) == 0o755      # the others as before
+
+
+def test_the_working_folder_is_no_source_even_when_a_module_was_imported_from_it(tmp_path, monkeypatch):
+    # the server runs with ``-m``: its first path is the grader's working folder (the course
+    # folder, other batches' outputs), from which a top-level module may have been imported
+    course = tmp_path / "course"
+    course.mkdir()
+    (course / "course_helper_for_the_tree.py").write_text("x = 1\n")
+    monkeypatch.chdir(course)
+    spec = importlib.util.spec_from_file_location("course_helper_for_the_tree",
+                                                  course / "course_helper_for_the_tree.py")
+    monkeypatch.setitem(sys.modules, spec.name, importlib.util.module_from_spec(spec))
+    sources = chroot_tree.tree_sources()
+    assert not any(chroot_tree._under(str(course), (s,)) for s in sources), sources
