@@ -247,7 +247,7 @@ class ForkServer:
 
         Parameters
         ----------
-        hide : list of str
+        hide : iterable of str
             The container tier's hidden paths, when the server was started without them
             (``hide=None``); ignored once they were sent.
 
@@ -259,6 +259,7 @@ class ForkServer:
         if self._ready:
             return self
         if self._hide_pending:
+            hide = list(hide)         # read twice: by this process's tree, then by the server
             self._begin_tree(hide)
         self.sock.settimeout(START_TIMEOUT)
         try:

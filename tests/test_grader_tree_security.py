@@ -13,7 +13,8 @@ import sys
 
 import pytest
 
-from grader import chroot_tree
+from grader import chroot_tree, isolation
+from grader.forkserver import ForkServer
 
 
 @pytest.fixture
@@ -101,3 +102,19 @@ def test_the_working_folder_is_no_source_even_when_a_module_was_imported_from_it
     monkeypatch.setitem(sys.modules, spec.name, importlib.util.module_from_spec(spec))
     sources = chroot_tree.tree_sources()
     assert not any(chroot_tree._under(str(course), (s,)) for s in sources), sources
+
+
+@pytest.mark.skipif("container" not in isolation.available_tiers(), reason="the container tier needs root")
+def test_hidden_paths_given_once_through_are_hidden_by_the_server_too(monkeypatch):
+    # the grader builds the batch's tree from them, then sends them: an iterator would be
+    # spent by then, and the server would build a tree hiding nothing
+    monkeypatch.delenv("GRADER_TREE", raising=False)
+    hidden = os.path.dirname(pytest.__file__)
+    server = ForkServer(preload=["json"], tier="container", hide=None)
+    try:
+        server.ready(iter([hidden]))
+        root = chroot_tree.batch_root(server._confdir)
+        assert os.path.isdir(root + chroot_tree.WORK_FOLDER)
+        assert not os.path.lexists(root + hidden)
+    finally:
+        server.close()
