@@ -118,3 +118,27 @@ def test_hidden_paths_given_once_through_are_hidden_by_the_server_too(monkeypatc
         assert not os.path.lexists(root + hidden)
     finally:
         server.close()
+
+
+def test_a_tree_the_grader_began_and_cut_short_is_built_anew(tmp_path, folders, monkeypatch):
+    # no manifest yet: the server does not complete it, whatever it holds (a source /x/pk
+    # and /x/pkg are different folders, however alike their names)
+    pkg, extra = folders
+    near = pkg.parent / "pk"
+    near.mkdir()
+    (near / "z.py").write_text("z = 0\n")
+    root = str(tmp_path / "tree")
+    link = chroot_tree._link_file
+
+    def full(src, dst):
+        if os.path.basename(src) == "z.py":
+            raise OSError(errno.ENOSPC, "No space left on device")
+        link(src, dst)
+
+    monkeypatch.setattr(chroot_tree, "_link_file", full)
+    with pytest.raises(OSError):
+        chroot_tree.build_tree(root, [], sorted([str(extra), str(near)]))
+    monkeypatch.undo()
+    info = chroot_tree.build_tree(root, [str(pkg / "private")], [str(pkg)])
+    chroot_tree.build_tree(str(tmp_path / "fresh"), [str(pkg / "private")], [str(pkg)])
+    assert not info["reused"] and _entries(root) == _entries(str(tmp_path / "fresh"))
