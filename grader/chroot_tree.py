@@ -16,6 +16,7 @@ The pure-Python standard library is not linked: the sandbox serves it from memor
 
 import errno
 import hashlib
+import importlib.util
 import json
 import os
 import shutil
@@ -100,6 +101,23 @@ def batch_root(scratch):
     (:func:`build_tree`); the server removes the folder holding it when it stops.
     """
     return os.path.join(scratch, "grader-tree", "root")
+
+
+def _with_bytecode(path):
+    """``path`` and, for a Python source, the bytecode files Python may write for it.
+
+    A lab hides a forbidden module's bytecode when it exists as the lab is loaded; the fork
+    server's imports (without the grader's ``PYTHONDONTWRITEBYTECODE``) may write it while
+    the tree is built. Both the given path's folder and its real path's are where an
+    import writes them.
+    """
+    out = {path}
+    for source in {path, os.path.realpath(path)}:
+        if source.endswith(".py"):
+            out.add(source + "c")
+            out.update(importlib.util.cache_from_source(source, optimization=level)
+                       for level in ("", 1, 2))
+    return out
 
 
 def _key(sources, hidden):
@@ -197,7 +215,8 @@ def build_tree(root, hidden, sources=None):
         ``root``, ``files`` (linked), ``sources``, ``hidden``; ``reused`` (the tree already
         there was kept) and ``added`` (the sources linked now).
     """
-    hidden = sorted({os.path.realpath(h) for h in hidden} | {os.path.realpath(root)})
+    hidden = sorted({os.path.realpath(p) for h in hidden for p in _with_bytecode(h)}
+                    | {os.path.realpath(root)})
     sources = tree_sources() if sources is None else sources
     key = _key(sources, hidden)
     manifest = os.path.join(root, MANIFEST)

@@ -142,3 +142,20 @@ def test_a_tree_the_grader_began_and_cut_short_is_built_anew(tmp_path, folders, 
     info = chroot_tree.build_tree(root, [str(pkg / "private")], [str(pkg)])
     chroot_tree.build_tree(str(tmp_path / "fresh"), [str(pkg / "private")], [str(pkg)])
     assert not info["reused"] and _entries(root) == _entries(str(tmp_path / "fresh"))
+
+
+def test_a_hidden_source_hides_its_bytecode_even_when_written_after_the_lab_was_loaded(tmp_path, folders):
+    # a lab hides a forbidden module's bytecode only if it exists when the lab is loaded;
+    # the server's imports (its environment does not keep PYTHONDONTWRITEBYTECODE) may
+    # write it while the tree is built
+    pkg, _ = folders
+    source = str(pkg / "a.py")
+    compiled = [importlib.util.cache_from_source(source, optimization=level) for level in ("", 1, 2)]
+    compiled.append(source + "c")
+    os.makedirs(os.path.dirname(compiled[0]))
+    for path in compiled:
+        with open(path, "wb") as fh:
+            fh.write(b"\0" * 16)
+    root = str(tmp_path / "tree")
+    chroot_tree.build_tree(root, [source], [str(pkg)])
+    assert [p for p in compiled + [source] if os.path.lexists(root + p)] == []
