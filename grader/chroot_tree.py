@@ -225,8 +225,8 @@ def build_tree(root, hidden, sources=None):
             old = json.load(fh)
     except (OSError, ValueError):
         old = {}
-    if old.get("key") == key:
-        return dict(old, reused=True, added=[])
+    if old.get("key") == key:         # where it lies now: a kept tree may have been moved
+        return dict(old, root=root, reused=True, added=[])
     counts = {"files": 0, "hidden": 0}
     kept = old.get("hidden") == hidden and old.get("format") == FORMAT and "sources" in old \
         and all(_under(s, sources) for s in old["sources"])

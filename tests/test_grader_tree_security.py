@@ -159,3 +159,14 @@ def test_a_hidden_source_hides_its_bytecode_even_when_written_after_the_lab_was_
     root = str(tmp_path / "tree")
     chroot_tree.build_tree(root, [source], [str(pkg)])
     assert [p for p in compiled + [source] if os.path.lexists(root + p)] == []
+
+
+def test_a_reused_tree_is_the_one_asked_for_not_the_one_its_manifest_names(tmp_path, folders):
+    # a kept tree moved (or copied with its manifest) elsewhere: the sandboxes chroot into
+    # the folder given, not into wherever the tree was first built (which may be another)
+    pkg, _ = folders
+    first, moved = str(tmp_path / "first"), str(tmp_path / "moved")
+    chroot_tree.build_tree(first, [], [str(pkg)])
+    os.rename(first, moved)
+    info = chroot_tree.build_tree(moved, [], [str(pkg)])
+    assert info["reused"] and info["root"] == moved
