@@ -110,6 +110,16 @@ def _with_bytecode(path):
     server's imports (without the grader's ``PYTHONDONTWRITEBYTECODE``) may write it while
     the tree is built. Both the given path's folder and its real path's are where an
     import writes them.
+
+    Parameters
+    ----------
+    path : str
+        A hidden path, as given.
+
+    Returns
+    -------
+    set of str
+        ``path``, and its legacy and ``__pycache__`` bytecode files when it ends in ``.py``.
     """
     out = {path}
     for source in {path, os.path.realpath(path)}:
@@ -173,7 +183,7 @@ def _place(src, mode, root, hidden, counts):
             # a folder others may not enter or list stays so: its readable files were not
             # theirs to read (the folders above a source are opened: the interpreter's may
             # lie in root's home)
-            if mode & 0o005 != 0o005:
+            if (mode & 0o005) != 0o005:
                 os.chmod(dst, (stat.S_IMODE(mode) | 0o700) & 0o755)
         except FileExistsError:
             pass
