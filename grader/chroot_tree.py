@@ -3,11 +3,12 @@
 Docker's default seccomp profile (Gradescope's containers) refuses ``mount`` and
 ``unshare``, so the allow-listed root of the full sandbox (read-only bind mounts) cannot
 be built there; ``chroot`` is still allowed. This module builds the same idea from hard
-links: each folder of :func:`tree_sources` is recreated under a new root, every regular
-file in it is linked (the same inode: no copy, same owner and mode), a symbolic link is
-recreated as it is, and nothing under a hidden path is entered. The student, once
-chrooted and without privilege, can read what it could read before in those folders and
-nothing else; it cannot write any of it (root owns the files).
+links: each folder of :func:`tree_sources` is recreated under a new root (one that others
+may not enter or list stays so), every regular file in it is linked (the same inode: no
+copy, same owner and mode), a symbolic link is recreated as it is, and nothing under a
+hidden path is entered. The student, once chrooted and without privilege, can read what
+it could read before in those folders and nothing else; it cannot write any of it (root
+owns the folders, no file is its own or writable by others).
 
 The pure-Python standard library is not linked: the sandbox serves it from memory
 (:func:`grader.worker.cache_stdlib`); its compiled modules (``lib-dynload``) are.
@@ -15,6 +16,7 @@ The pure-Python standard library is not linked: the sandbox serves it from memor
 
 import errno
 import hashlib
+import importlib.util
 import json
 import os
 import shutil
@@ -28,6 +30,8 @@ __all__ = ["tree_sources", "build_tree", "batch_root", "WORK_FOLDER"]
 WORK_FOLDER = "/tmp"
 """Folder inside the tree that holds the sandboxes' working folders."""
 MANIFEST = ".grader-tree.json"
+FORMAT = 2
+"""How a tree is built (folder modes kept since 2): a tree of another format is built anew."""
 EMPTY_DIRS = ("/proc", "/dev", "/home")
 LIBRARY_DIRS = ("/lib64", "/lib", "/usr/lib", "/usr/lib64", "/usr/local/lib")
 ETC_FILES = ("/etc/passwd", "/etc/group", "/etc/nsswitch.conf", "/etc/localtime", "/etc/ld.so.cache",
@@ -63,14 +67,16 @@ def tree_sources(path=None):
                                                   "installed_platbase": sys.base_exec_prefix})
     wanted = {paths["purelib"], paths["platlib"], os.path.join(base, "lib-dynload")}
     wanted |= set(site.getsitepackages())
-    # the process's working folder (``python -m``'s first path) is never a source: it may
-    # be the course folder the submissions lie in
+    # the process's working folder (``python -m``'s first path) is never a source, nor the
+    # folder of a module imported from it: it may be the course folder the submissions lie in
+    here = os.path.realpath(os.getcwd())
     wanted |= {p for p in (sys.path if path is None else path)
-               if p and os.path.isdir(p) and os.path.realpath(p) != os.path.realpath(os.getcwd())}
+               if p and os.path.isdir(p) and os.path.realpath(p) != here}
     for name, module in list(sys.modules.items()) if path is None else ():
         f = getattr(module, "__file__", None)
-        if "." not in name and f:
-            wanted.add(os.path.dirname(os.path.abspath(f)))
+        folder = os.path.dirname(os.path.abspath(f)) if "." not in name and f else None
+        if folder and os.path.realpath(folder) != here:
+            wanted.add(folder)
     multiarch = sysconfig.get_config_var("MULTIARCH") or ""
     wanted |= {os.path.join(d, multiarch) if multiarch else d for d in LIBRARY_DIRS}
     wanted |= set(ETC_FILES)
@@ -97,9 +103,38 @@ def batch_root(scratch):
     return os.path.join(scratch, "grader-tree", "root")
 
 
+def _with_bytecode(path):
+    """``path`` and, for a Python source, the bytecode files Python may write for it.
+
+    A lab hides a forbidden module's bytecode when it exists as the lab is loaded; the fork
+    server's imports (without the grader's ``PYTHONDONTWRITEBYTECODE``) may write it while
+    the tree is built. Both the given path's folder and its real path's are where an
+    import writes them.
+
+    Parameters
+    ----------
+    path : str
+        A hidden path, as given.
+
+    Returns
+    -------
+    set of str
+        ``path``, and its legacy and ``__pycache__`` bytecode files when it ends in ``.py``.
+    """
+    out = {path}
+    for source in {path, os.path.realpath(path)}:
+        if source.endswith(".py"):
+            out.add(source + "c")
+            out.update(importlib.util.cache_from_source(source, optimization=level)
+                       for level in ("", 1, 2))
+    return out
+
+
 def _key(sources, hidden):
-    inside = sorted(h for h in hidden if _under(h, sources))    # only these change the tree
-    blob = json.dumps({"sources": sources, "hidden": inside, "python": sys.version}).encode()
+    # only these change the tree: those inside a source, and those holding one (left out whole)
+    inside = sorted(h for h in hidden if _under(h, sources) or any(_under(s, (h,)) for s in sources))
+    blob = json.dumps({"sources": sources, "hidden": inside, "python": sys.version,
+                       "format": FORMAT}).encode()
     return hashlib.sha256(blob).hexdigest()[:16]
 
 
@@ -145,6 +180,11 @@ def _place(src, mode, root, hidden, counts):
     elif stat.S_ISDIR(mode):      # devices, sockets, pipes: never in the tree
         try:
             os.mkdir(dst, 0o755)
+            # a folder others may not enter or list stays so: its readable files were not
+            # theirs to read (the folders above a source are opened: the interpreter's may
+            # lie in root's home)
+            if (mode & 0o005) != 0o005:
+                os.chmod(dst, (stat.S_IMODE(mode) | 0o700) & 0o755)
         except FileExistsError:
             pass
         hidden = [h for h in hidden if _under(h, (src,))]
@@ -185,7 +225,8 @@ def build_tree(root, hidden, sources=None):
         ``root``, ``files`` (linked), ``sources``, ``hidden``; ``reused`` (the tree already
         there was kept) and ``added`` (the sources linked now).
     """
-    hidden = sorted({os.path.realpath(h) for h in hidden} | {os.path.realpath(root)})
+    hidden = sorted({os.path.realpath(p) for h in hidden for p in _with_bytecode(h)}
+                    | {os.path.realpath(root)})
     sources = tree_sources() if sources is None else sources
     key = _key(sources, hidden)
     manifest = os.path.join(root, MANIFEST)
@@ -194,14 +235,16 @@ def build_tree(root, hidden, sources=None):
             old = json.load(fh)
     except (OSError, ValueError):
         old = {}
-    if old.get("key") == key:
-        return dict(old, reused=True, added=[])
+    if old.get("key") == key:         # where it lies now: a kept tree may have been moved
+        return dict(old, root=root, reused=True, added=[])
     counts = {"files": 0, "hidden": 0}
-    kept = old.get("hidden") == hidden and "sources" in old \
+    kept = old.get("hidden") == hidden and old.get("format") == FORMAT and "sources" in old \
         and all(_under(s, sources) for s in old["sources"])
     if kept:
         # built with the same hidden paths from sources all kept: link the sources it lacks
-        # (an existing entry is left as it is), so the tree is what a new build would be
+        # (an existing entry is left as it is), so the tree is what a new build would be.
+        # Its manifest goes first: a completion cut short leaves a tree the next build replaces
+        os.unlink(manifest)
         counts["files"] = old.get("files", 0)
         todo = [s for s in sources if not _under(s, old["sources"])]
     else:
@@ -217,8 +260,9 @@ def build_tree(root, hidden, sources=None):
     work = root + WORK_FOLDER
     os.makedirs(work, mode=0o711, exist_ok=True)
     os.chmod(work, 0o711)     # sandboxes may enter their own folder, never list the others
-    info = {"key": key, "root": root, "files": counts["files"], "sources": sources, "hidden": hidden}
-    with open(manifest, "w") as fh:
+    info = {"key": key, "root": root, "files": counts["files"], "sources": sources, "hidden": hidden,
+            "format": FORMAT}
+    # root's only from its creation: another batch's sandboxes may run in a kept tree
+    with open(manifest, "w", opener=lambda path, flags: os.open(path, flags, 0o600)) as fh:
         json.dump(info, fh)
-    os.chmod(manifest, 0o600)
     return dict(info, reused=kept, added=todo)
