@@ -314,18 +314,23 @@ def _linked_checkout():
 
     A fresh clone in ``mktemp -d`` (as CI makes one) is root's only (0700), and so is the
     environment installed in it; its files are world-readable. ``cp -al`` recreates the
-    folders (the copy's top one opened to all) and links every file (same inode and mode,
-    no data copied), so the unprivileged grader runs the very code under test.
+    folders and links every file (same inode and mode, no data copied), so the unprivileged
+    grader runs the very code under test. The copy lies in a folder others may pass through
+    but not list, under a name of its own, and holds no ``.git`` (a clone's configuration
+    may name credentials).
     """
+    import secrets
     import shutil
     import tempfile
     farm = Path(tempfile.mkdtemp(prefix="grader-nonroot-checkout-"))
-    copy = farm / "repo"
-    run = subprocess.run(["cp", "-al", str(REPO), str(copy)], capture_output=True, timeout=300)
+    copy = farm / secrets.token_hex(16)
+    copy.mkdir()
+    entries = [str(p) for p in REPO.iterdir() if p.name != ".git"]
+    run = subprocess.run(["cp", "-al", "--", *entries, str(copy)], capture_output=True, timeout=300)
     if run.returncode != 0:        # another file system, or no cp: the tests say so and skip
         shutil.rmtree(farm, ignore_errors=True)
         return None
-    os.chmod(farm, 0o755)
+    os.chmod(farm, 0o711)
     os.chmod(copy, 0o755)
     return copy
 
