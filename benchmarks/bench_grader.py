@@ -332,7 +332,9 @@ def fixed_cost(lab, tier):
     """Wall and CPU seconds to load the lab and to start its fork server, one after the other.
 
     Run in a fresh process (:func:`in_fresh_process`), so that loading pays for its imports
-    as a batch's does; the batch itself overlaps the two (the server starts first).
+    as a batch's does; the batch itself overlaps the two (the server starts first). The
+    server's start costs its own CPU and this process's while it starts (the container
+    tier's chroot tree is built here, beside the server's imports).
     """
     from grader.grade import start_server
     from grader.labs import load_lab
@@ -341,10 +343,11 @@ def fixed_cost(lab, tier):
         loaded = load_lab(str(lab))
         t1, c1 = time.monotonic(), time.process_time()
         server = start_server(loaded, tier, list(loaded.hide))
-        t2 = time.monotonic()
+        t2, c2 = time.monotonic(), time.process_time()
         server.close()
     return {"load_lab_s": round(t1 - t0, 3), "load_lab_cpu_s": round(c1 - c0, 3),
-            "fork_server_s": round(t2 - t1, 3), "fork_server_cpu_s": round(meter.servers, 3)}
+            "fork_server_s": round(t2 - t1, 3), "fork_server_cpu_s": round(meter.servers + c2 - c1, 3),
+            "server_start_here_cpu_s": round(c2 - c1, 3)}
 
 
 def grade_tier(lab, subs, out, jobs, tier):
