@@ -165,32 +165,38 @@ FEW = 32
 """Distinct cells up to which :func:`factorize` compares instead of sorting (terms, phases)."""
 
 
-def _runs(words):
-    """Codes and first rows of rows of ``uint64`` words that come in long runs of one value
-    (a term column of a file sorted by term), else ``None``.
+def _run_start_mask(words):
+    """Whether each row of ``uint64`` words begins a run of equal rows (differs from the
+    row before it)."""
+    start = np.empty(words.shape[0], dtype=bool)
+    start[:1] = True
+    changed = words[1:] != words[:-1]
+    start[1:] = changed.any(1) if words.shape[1] > 1 else changed[:, 0]
+    return start
 
-    One comparison of each row with the next finds the runs; only the runs' values are then
-    sorted (``np.unique``), and each run's code repeated over it: the same codes as
-    ``np.unique`` of every row.
+
+def _runs(words, start):
+    """Codes and first rows of rows of ``uint64`` words that come in long runs of one value
+    (a term column of a file sorted by term), else ``None``; ``start`` marks the first row
+    of each run (:func:`_run_start_mask`).
+
+    Only the runs' values are sorted (``np.unique``), and each run's code repeated over it:
+    the same codes as ``np.unique`` of every row.
     """
     n = words.shape[0]
-    changed = words[1:] != words[:-1]
-    if words.shape[1] > 1:
-        changed = changed.any(1)
     # counted before they are listed: a column of short runs (student ids) stops here
-    if np.count_nonzero(changed) > n // 16:
+    if np.count_nonzero(start) > n // 16 + 1:
         return None
-    starts = np.flatnonzero(changed) + 1
-    starts = np.concatenate([[0], starts])
+    starts = np.flatnonzero(start)
     _, first, run_codes = np.unique(words[starts], axis=0, return_index=True,
                                     return_inverse=True)
     codes = np.repeat(run_codes.ravel(), np.diff(np.append(starts, n)))
     return codes, starts[first]
 
 
-def _few_distinct(words):
+def _few_distinct(words, start):
     """Codes and first rows of rows of ``uint64`` words with at most :data:`FEW` distinct
-    values, else ``None``.
+    values, else ``None``; ``start`` marks the first row of each run of equal rows.
 
     The distinct values are taken from the first rows and every row is looked up among them
     (``np.searchsorted``, a few comparisons each, cheaper than a sort of millions); a row
@@ -200,7 +206,7 @@ def _few_distinct(words):
     n = words.shape[0]
     if n == 0:
         return None
-    few = _runs(words)
+    few = _runs(words, start)
     if few is not None:
         return few
     distinct, first = np.unique(words[:4096], axis=0, return_index=True)
@@ -246,19 +252,34 @@ def factorize(column):
     n = column.size
     words = -(-max(column.dtype.itemsize, 1) // 8)
     padded = np.ascontiguousarray(column.astype(f"S{8 * words}")).view(">u8").reshape(n, words)
-    few = _few_distinct(padded)
+    start = _run_start_mask(padded)
+    few = _few_distinct(padded, start)
     if few is not None:
         codes, first = few
         return codes, column[first]
-    if words == 1:                               # one sort gives codes and first rows
-        _, first, codes = np.unique(padded[:, 0], return_index=True, return_inverse=True)
-        return codes.ravel(), column[first]
+    # a student's rows one after the other (pre, post): each run sorted once, not each row
+    starts = np.flatnonzero(start)
+    if starts.size == n:
+        codes, first = _sorted_codes(padded)
+    else:
+        codes, first = _sorted_codes(padded[starts])
+        codes, first = np.repeat(codes, np.diff(np.append(starts, n))), starts[first]
+    return codes, column[first]
+
+
+def _sorted_codes(words):
+    """Codes (ranks of the rows' values, as ``np.unique``'s) and the first row of each value
+    of rows of ``uint64`` words, by sorting."""
+    n, width = words.shape
+    if width == 1:                               # one sort gives codes and first rows
+        _, first, codes = np.unique(words[:, 0], return_index=True, return_inverse=True)
+        return codes.ravel(), first
     codes = np.zeros(n, dtype=np.int64)
-    for w in range(words):
-        uniq, inverse = np.unique(padded[:, w], return_inverse=True)
+    for w in range(width):
+        uniq, inverse = np.unique(words[:, w], return_inverse=True)
         codes = codes * uniq.size + inverse.ravel()
-        if w < words - 1:
+        if w < width - 1:
             uniq, codes = np.unique(codes, return_inverse=True)
             codes = codes.ravel()
     uniq, first, codes = np.unique(codes, return_index=True, return_inverse=True)
-    return codes.ravel(), column[first]
+    return codes.ravel(), first

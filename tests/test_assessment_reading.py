@@ -127,6 +127,19 @@ def test_factorize_of_one_word_cells_orders_them_as_bytes():
 
 
 @pytest.mark.parametrize("prefix", [b"", b"student-0000"])     # one word a cell, or two
+def test_factorize_of_short_runs_codes_every_row_as_numpy_unique(prefix):
+    # a student's rows one after the other, runs of 1 to 3 rows, a value in several runs
+    # (the same id in another term): each run is sorted once, its code repeated over it
+    rng = np.random.default_rng(5)
+    names = np.array([prefix + f"s{v}".encode() for v in rng.integers(0, 500, 3000)])
+    column = np.repeat(names, rng.integers(1, 4, names.size))
+    codes, cells = factorize(column)
+    uniq, inverse = np.unique(column, return_inverse=True)
+    assert cells.tolist() == uniq.tolist()
+    assert codes.tolist() == inverse.ravel().tolist()
+
+
+@pytest.mark.parametrize("prefix", [b"", b"student-0000"])     # one word a cell, or two
 def test_factorize_finds_a_value_absent_from_the_first_rows(prefix):
     # neither in long runs nor only values of the first rows: the look-up among those
     # values misses "mid" (first on row 6000), and the column is sorted as np.unique would
