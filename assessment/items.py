@@ -7,7 +7,7 @@ a survey of millions of rows is read once.
 
 import numpy as np
 
-from .paired import as_slice, block_rows, block_totals
+from .paired import block_rows, block_totals
 
 __all__ = ["item_table"]
 
@@ -43,10 +43,9 @@ def item_table(survey):
     sd = np.full((n_terms, k, len(column)), np.nan)
     # a term x phase block at a time: whole rows gathered (a column of the row-major score
     # matrix would stride through all of it once per item)
-    order, bounds = block_rows(survey)
+    block_of, sizes = block_rows(survey)
     for b in range(n_terms * k):
-        rows = as_slice(order[bounds[b]:bounds[b + 1]])
-        size = int(bounds[b + 1] - bounds[b])
+        rows, size = block_of[b], sizes[b]
         total, squares = block_totals(survey, rows, b)    # shared with the goal scores
         with np.errstate(invalid="ignore", divide="ignore"):
             if not np.isnan(total).any():   # every answer there: no masks, no pass here

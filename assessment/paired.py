@@ -175,20 +175,49 @@ def block_rows(survey):
 
     Returns
     -------
-    order : numpy.ndarray of intp
-        Row numbers, block by block, each block's rows in file order.
-    bounds : numpy.ndarray of int
+    rows : list of slice or numpy.ndarray
         Block ``b = term * k + phase`` (codes of ``survey.codes``, k phases) holds the rows
-        ``order[bounds[b]:bounds[b + 1]]``.
+        ``rows[b]``, in file order: a slice when they are evenly spaced (a file sorted by
+        term and student), else their row numbers.
+    sizes : list of int
+        Rows of each block.
     """
     if survey.block_rows is None:
-        k, n_terms = len(survey.phases), len(survey.terms)
-        label = (survey.codes["term"] * k + survey.codes["phase"]).astype(
-            np.int16 if n_terms * k < 2**15 else np.int64)
-        order = np.argsort(label, kind="stable")          # radix sort for small ints
-        bounds = np.concatenate([[0], np.cumsum(np.bincount(label, minlength=n_terms * k))])
-        survey.block_rows = order, bounds
+        survey.block_rows = _interleaved_blocks(survey) or _sorted_blocks(survey)
     return survey.block_rows
+
+
+def _interleaved_blocks(survey):
+    """The blocks of a file sorted by term whose every term repeats one order of the k
+    phases (each student's pre row, then his post row): slices, found by comparing each
+    row's phase with the term's pattern instead of sorting; ``None`` for another file."""
+    term, phase = survey.codes["term"], survey.codes["phase"]
+    k, n_terms, n = len(survey.phases), len(survey.terms), term.size
+    ends = np.flatnonzero(term[1:] != term[:-1]) + 1
+    if n == 0 or ends.size != n_terms - 1:         # a term in two runs (or none)
+        return None
+    rows, sizes = [None] * (n_terms * k), [0] * (n_terms * k)
+    for a, b in zip([0, *ends.tolist()], [*ends.tolist(), n]):
+        pattern = phase[a:a + k]
+        if (b - a) % k or sorted(pattern.tolist()) != list(range(k)) or not (
+                phase[a:b].reshape(-1, k) == pattern).all():
+            return None
+        for offset, j in enumerate(pattern.tolist()):
+            block = int(term[a]) * k + j
+            rows[block], sizes[block] = slice(a + offset, b, k), (b - a) // k
+    return rows, sizes
+
+
+def _sorted_blocks(survey):
+    """The blocks of any survey, by a stable sort of the rows' block labels."""
+    k, n_terms = len(survey.phases), len(survey.terms)
+    label = (survey.codes["term"] * k + survey.codes["phase"]).astype(
+        np.int16 if n_terms * k < 2**15 else np.int64)
+    order = np.argsort(label, kind="stable")          # radix sort for small ints
+    sizes = np.bincount(label, minlength=n_terms * k)
+    bounds = np.concatenate([[0], np.cumsum(sizes)])
+    return ([as_slice(order[bounds[b]:bounds[b + 1]]) for b in range(n_terms * k)],
+            sizes.tolist())
 
 
 def block_totals(survey, rows, block):
@@ -323,9 +352,10 @@ def goal_scores(survey, *, pooled=True, keep_items=False, item_sums=True):
     Vectorised: rows are numbered by term × student without sorting (direct addressing, or
     one ``np.unique`` when the ids are too sparse), goal scores of every row come from one
     pass over the answers (``_row_goal_sums``; exact float32 products for integer
-    answers), rows are put in term × phase blocks by a radix sort of the small block label,
-    and the item sums per block are taken once for all items, on a view when the block's
-    rows are evenly spaced (a file sorted by term and student).
+    answers), rows are put in term × phase blocks (slices of a file sorted by term and
+    student, found without sorting; else a radix sort of the small block label), and the
+    item sums per block are taken once for all items, on a view when the block's rows are
+    evenly spaced.
     ``tests/test_assessment_paired.py`` compares the result with a per-student loop.
 
     Examples
@@ -353,7 +383,7 @@ def goal_scores(survey, *, pooled=True, keep_items=False, item_sums=True):
     scores = answer_matrix(survey)
     group, group_term = _groups(survey)
     row_sums = _row_goal_sums(scores, list(goals.values()))
-    order, block_bounds = block_rows(survey)
+    block_of, _ = block_rows(survey)
     term_bounds = np.searchsorted(group_term, np.arange(n_terms + 1))
     # integer answers, two phases: the statistics from the counts of each pair of scores
     levels = (int(scores.max(initial=0)) if scores.dtype == np.uint8 and k == 2 else None)
@@ -375,7 +405,7 @@ def goal_scores(survey, *, pooled=True, keep_items=False, item_sums=True):
         for j in range(k):
             b = t * k + j
             # evenly spaced rows (a file sorted by term and student) are read as views
-            rows = as_slice(order[block_bounds[b]:block_bounds[b + 1]])
+            rows = block_of[b]
             loc = group[rows] - g0
             present[j, loc] = True
             for g in range(len(goals)):       # 1-D gathers: twice as fast as one 2-D

@@ -5,7 +5,7 @@ import pytest
 
 from assessment import stats
 from assessment.analysis import analyze_scores
-from assessment.paired import POOLED, goal_scores
+from assessment.paired import POOLED, block_rows, goal_scores
 from assessment.survey import survey_from_arrays
 
 GOALS = {"A": ["Q1", "Q2", "Q3"], "B": ["Q4", "Q6"], "C": ["Q5", "Q7", "Q8", "Q9"]}
@@ -106,6 +106,30 @@ def test_evenly_spaced_rows_take_the_view_path_and_agree():
             items = ref[g.term, g.goal]["items"][:, j]
             assert np.array_equal(g.item_sums[0][j], items.sum(0))
             assert np.array_equal(g.item_sums[1][j], (items**2).sum(0))
+
+
+@pytest.mark.parametrize("drop", [None, 7, 0])
+def test_block_rows_are_each_term_and_phase_rows_in_file_order(drop):
+    # sorted by term, each term one order of the three phases per student (T1's starts
+    # with post): slices; a row dropped (a student without a phase, also the first row)
+    # breaks the pattern and the rows come from the sort; either way every block holds
+    # exactly the rows of its term and phase, in file order
+    n, phases = 6, ["pre", "mid", "post"]
+    order = {"T0": phases, "T1": ["post", "pre", "mid"], "T2": phases}
+    rows = [(f"s{i}", t, p) for t in order for i in range(n) for p in order[t]]
+    if drop is not None:
+        del rows[drop]
+    student, term, phase = zip(*rows)
+    scores = np.ones((len(rows), len(ITEMS)), dtype=np.uint8)
+    survey = survey_from_arrays(student, term, phase, ITEMS, scores, GOALS, phases=phases)
+    blocks, sizes = block_rows(survey)
+    everything = np.arange(len(rows))
+    for t, name in enumerate(order):
+        for j, ph in enumerate(phases):
+            expected = np.flatnonzero((np.array(term) == name) & (np.array(phase) == ph))
+            assert everything[blocks[t * 3 + j]].tolist() == expected.tolist()
+            assert sizes[t * 3 + j] == expected.size
+    assert all(isinstance(b, slice) for b in blocks) or drop is not None
 
 
 def test_without_item_sums_the_scores_are_the_same():
