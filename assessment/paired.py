@@ -400,7 +400,9 @@ def goal_scores(survey, *, pooled=True, keep_items=False, item_sums=True):
         # Fortran-ordered, and each phase's scores of a goal are contiguous
         cube = np.full((len(goals), k, n), np.nan, dtype=row_sums.dtype)
         present = np.zeros((k, n), dtype=bool)
-        who = np.empty(n, dtype=np.intp)        # student codes: ids made once, below
+        # a term of every student: its groups are the student codes 0, 1, … in order, its
+        # ids all the names (copied, not gathered)
+        who = None if n == survey.student_names.size else np.empty(n, dtype=np.intp)
         blocks = []
         for j in range(k):
             b = t * k + j
@@ -410,11 +412,15 @@ def goal_scores(survey, *, pooled=True, keep_items=False, item_sums=True):
             present[j, loc] = True
             for g in range(len(goals)):       # 1-D gathers: twice as fast as one 2-D
                 cube[g, j, loc] = row_sums[g, rows]
-            who[loc] = survey.codes["student"][rows]
+            if who is not None:                 # student codes: ids made once, below
+                who[loc] = survey.codes["student"][rows]
             blocks.append((rows, loc))
         complete = present.all(0)
         ids = all_ids[g0:g0 + n]
-        np.take(survey.student_names, who, out=ids)
+        if who is None:
+            ids[...] = survey.student_names
+        else:
+            np.take(survey.student_names, who, out=ids)
         term_ids.append(ids)
         for g, (goal, span) in enumerate(zip(goals, spans)):
             answered_each = ~np.isnan(cube[g])

@@ -102,6 +102,8 @@ def test_evenly_spaced_rows_take_the_view_path_and_agree():
     ref = reference(survey)
     for g in goal_scores(survey):
         assert np.array_equal(g.values, ref[g.term, g.goal]["values"])
+        # every id in each term: the ids are the names, copied whole
+        assert g.students.tolist() == ref[g.term, g.goal]["students"]
         for j in range(k):
             items = ref[g.term, g.goal]["items"][:, j]
             assert np.array_equal(g.item_sums[0][j], items.sum(0))
