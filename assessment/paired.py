@@ -136,7 +136,7 @@ def _float32_rows(X, bound):
         yield a, chunk
 
 
-def _row_goal_sums(scores, goal_columns):
+def _row_goal_sums(scores, goal_columns, blocks=None, top=1):
     """Each row's sum over each goal's items, shape (goals, rows); ``nan`` if one is missing.
 
     Integer answers (``uint8``): float32 sums of all goals at once, the product of each chunk
@@ -145,15 +145,31 @@ def _row_goal_sums(scores, goal_columns):
     over the item columns (put goal by goal first if a goal's items are not adjacent).
     Divided by the goal's number of items, either gives the goal scores: the same floats, as
     a float sum of small integers is exact too.
+
+    Returns the sums and ``{block: (sum, sum of squares)}`` of each item over the rows of
+    each of ``blocks`` (``{block: rows}``, term × phase blocks whose rows are slices; integer
+    answers only, up to ``top``): what :func:`column_sums` gives, taken from the same
+    float32 chunks instead of converting every answer again (empty without ``blocks``).
     """
     if scores.dtype == np.uint8:
         weights = np.zeros((scores.shape[1], len(goal_columns)), dtype=np.float32)
         for g, cols in enumerate(goal_columns):
             weights[cols, g] = 1.0
         sums = np.empty((len(goal_columns), scores.shape[0]), dtype=np.float32)
-        for a, chunk in _float32_rows(scores, 1):
+        ranges = {b: range(scores.shape[0])[rows] for b, rows in (blocks or {}).items()}
+        totals = {b: (np.zeros(scores.shape[1]), np.zeros(scores.shape[1])) for b in ranges}
+        ones = np.ones(8192, dtype=np.float32)
+        for a, chunk in _float32_rows(scores, top * top if ranges else 1):
             np.matmul(chunk, weights, out=sums[:, a:a + chunk.shape[0]].T)
-        return sums
+            parts = [(totals[b], part) for b, r in ranges.items()
+                     for part in [_within(r, a, a + chunk.shape[0])] if part is not None]
+            for (total, _), part in parts:
+                total += ones[:len(range(chunk.shape[0])[part])] @ chunk[part]
+            if parts:
+                np.square(chunk, out=chunk)
+            for (_, squares), part in parts:
+                squares += ones[:len(range(chunk.shape[0])[part])] @ chunk[part]
+        return sums, totals
     flat = [c for cols in goal_columns for c in cols]
     if flat != list(range(flat[0], flat[0] + len(flat))):
         scores = scores[:, flat]
@@ -161,7 +177,17 @@ def _row_goal_sums(scores, goal_columns):
     sizes = [len(cols) for cols in goal_columns]
     starts = flat[0] + np.concatenate([[0], np.cumsum(sizes)[:-1]])
     view = scores[:, flat[0]:flat[-1] + 1]
-    return np.add.reduceat(view, starts - flat[0], axis=1).T
+    return np.add.reduceat(view, starts - flat[0], axis=1).T, {}
+
+
+def _within(rows, a, b):
+    """The rows of ``rows`` (a range with a positive step) from ``a`` up to ``b``, as a slice
+    of a chunk whose first row is ``a``, or ``None`` if there are none."""
+    first = max(0, -(-(a - rows.start) // rows.step))
+    last = min(len(rows), -(-(b - rows.start) // rows.step))
+    if first >= last:
+        return None
+    return slice(rows[first] - a, rows[last - 1] - a + 1, rows.step)
 
 
 def block_rows(survey):
@@ -382,11 +408,16 @@ def goal_scores(survey, *, pooled=True, keep_items=False, item_sums=True):
     k, n_terms = len(survey.phases), len(survey.terms)
     scores = answer_matrix(survey)
     group, group_term = _groups(survey)
-    row_sums = _row_goal_sums(scores, list(goals.values()))
     block_of, _ = block_rows(survey)
+    top = int(scores.max(initial=0)) if scores.dtype == np.uint8 else None
+    # the item sums of the blocks that are slices from the goal sums' own pass
+    fused = {b: rows for b, rows in enumerate(block_of) if isinstance(rows, slice)
+             and b not in survey.block_sums} if item_sums and top is not None else {}
+    row_sums, totals = _row_goal_sums(scores, list(goals.values()), fused, top)
+    survey.block_sums.update(totals)
     term_bounds = np.searchsorted(group_term, np.arange(n_terms + 1))
     # integer answers, two phases: the statistics from the counts of each pair of scores
-    levels = (int(scores.max(initial=0)) if scores.dtype == np.uint8 and k == 2 else None)
+    levels = top if k == 2 else None
     # each goal's scores of all terms in one column-major array, a term's students after the
     # previous term's: a term's values are a view of it and the pooled term's all of it, not
     # a copy of the terms' (16 MB a goal on 2 M rows)

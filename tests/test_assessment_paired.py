@@ -134,6 +134,28 @@ def test_block_rows_are_each_term_and_phase_rows_in_file_order(drop):
     assert all(isinstance(b, slice) for b in blocks) or drop is not None
 
 
+@pytest.mark.parametrize("top", [5, 9])
+def test_block_item_sums_from_the_goal_sums_pass_equal_plain_sums(top):
+    # sorted by term (terms of 2,500 to 3,500 students): the blocks are slices that the
+    # 8,192-row chunks of the goal sums cut anywhere; each block's item sums and sums of
+    # squares must be the integer sums over its rows
+    rng = np.random.default_rng(top)
+    sizes = [3000, 2500, 3500]
+    student = [f"s{i}" for n in sizes for i in range(n) for _ in range(2)]
+    term = [f"T{t}" for t, n in enumerate(sizes) for _ in range(2 * n)]
+    phase = ["pre", "post"] * sum(sizes)
+    answers = rng.integers(1, top + 1, (len(student), len(ITEMS)), dtype=np.uint8)
+    survey = survey_from_arrays(student, term, phase, ITEMS, answers, GOALS)
+    goal_scores(survey)
+    wide = answers.astype(np.int64)
+    for t in range(len(sizes)):
+        for j, name in enumerate(survey.phases):
+            rows = (np.array(term) == f"T{t}") & (np.array(phase) == name)
+            total, squares = survey.block_sums[t * 2 + j]
+            assert total.tolist() == wide[rows].sum(0).tolist()
+            assert squares.tolist() == (wide[rows] ** 2).sum(0).tolist()
+
+
 def test_without_item_sums_the_scores_are_the_same():
     survey = messy(5)
     for a, b in zip(goal_scores(survey), goal_scores(survey, item_sums=False)):
