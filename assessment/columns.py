@@ -15,7 +15,7 @@ import numpy as np
 from .errors import InputError, where
 
 __all__ = ["ID_ALIASES", "TERM_ALIASES", "PHASE_ALIASES", "Layout", "find_layout",
-           "factorize"]
+           "factorize", "factorize_rows"]
 
 ID_ALIASES = ("student_id", "student id", "studentid", "student", "id", "sis_id",
               "sis user id", "email address", "email", "username", "recipientemail",
@@ -249,22 +249,43 @@ def factorize(column):
     >>> distinct[codes].tolist()
     [b's10', b's2', b's10']
     """
+    codes, first = factorize_rows(column)
+    return codes, column[first]
+
+
+def factorize_rows(column):
+    """:func:`factorize` without gathering the distinct cells: the codes, and the first row
+    of each code.
+
+    Parameters
+    ----------
+    column : numpy.ndarray of dtype S
+        The byte cells to code.
+
+    Returns
+    -------
+    tuple of numpy.ndarray of intp
+        ``(codes, first)``: ``codes`` as :func:`factorize` gives them, and ``first[c]`` the
+        first row holding code ``c`` (``column[first]`` are the distinct cells).
+
+    Examples
+    --------
+    >>> factorize_rows(np.array([b"s10", b"s2", b"s10", b"s2"]))[1].tolist()
+    [0, 1]
+    """
     n = column.size
     words = -(-max(column.dtype.itemsize, 1) // 8)
     padded = np.ascontiguousarray(column.astype(f"S{8 * words}")).view(">u8").reshape(n, words)
     start = _run_start_mask(padded)
     few = _few_distinct(padded, start)
     if few is not None:
-        codes, first = few
-        return codes, column[first]
+        return few
     # a student's rows one after the other (pre, post): each run sorted once, not each row
     starts = np.flatnonzero(start)
     if starts.size == n:
-        codes, first = _sorted_codes(padded)
-    else:
-        codes, first = _sorted_codes(padded[starts])
-        codes, first = np.repeat(codes, np.diff(np.append(starts, n))), starts[first]
-    return codes, column[first]
+        return _sorted_codes(padded)
+    codes, first = _sorted_codes(padded[starts])
+    return np.repeat(codes, np.diff(np.append(starts, n))), starts[first]
 
 
 def _sorted_codes(words):

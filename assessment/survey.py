@@ -21,7 +21,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .answers import SCALES, convert_columns, integer_answers, load_labels
-from .columns import factorize, find_layout
+from .columns import factorize, factorize_rows, find_layout
 from .csvfile import read_csv
 from .errors import InputError, where
 from .phases import order_phases
@@ -207,6 +207,11 @@ def _key_column(table, j, name, given):
     if j is None:
         return _constant(given, table.n_rows)
     col = table.columns[j]
+    # an empty cell is all zero bytes: only a column with a cell whose first byte is zero is
+    # compared whole (a comparison of strings, a few times slower than of one byte a cell)
+    if col.flags.c_contiguous and col.size and not (
+            col.view(np.uint8)[::col.dtype.itemsize] == 0).any():
+        return col
     empty = col == b""
     if empty.any():
         row = int(np.argmax(empty))
@@ -405,18 +410,20 @@ a label of the 5-point agreement or frequency scales; give --labels FILE (column
     scores, files = _stacked(blocks), _stacked(files)
     keys = [_stacked([part[0][k] for part in parts]) for k in range(3)]
     lines = _stacked([part[3] for part in parts])
-    codes, distinct = zip(*(factorize(k) for k in keys))
-    text = [decode(d) for d in distinct]
+    codes, firsts = zip(*(factorize_rows(k) for k in keys))
+    text = [decode(k[first]) for k, first in zip(keys, firsts)]
     keep, dropped = _resolve_duplicates(codes, files, lines, text, paths, duplicates)
     if keep is not None:
         scores, files, lines = (a[keep] for a in (scores, files, lines))
         codes = [c[keep] for c in codes]
+        # a dropped row may have been a term's or a phase's first
+        firsts = [None] + [_first_rows(c, len(t)) for c, t in zip(codes[1:], text[1:])]
         notes.append(f"{len(dropped)} repeated row(s) dropped (--duplicates {duplicates}); "
                      "listed with the excluded students")
-    first_seen = _first_rows(codes[2], len(text[2]))
+    first_seen = firsts[2]
     found = [str(text[2][codes[2][i]]) for i in np.sort(first_seen)]
     ordered = order_phases(found, phases, path=", ".join(paths))
-    row_codes, terms = _row_codes(codes, text, ordered)
+    row_codes, terms = _row_codes(codes, text, ordered, firsts[1])
     survey = survey_from_arrays(None, None, None, names, scores, item_map, phases=ordered,
                                 path=", ".join(paths), scale=scale, codes=row_codes,
                                 keys=(text[0], terms))
@@ -448,10 +455,9 @@ def _first_rows(codes, count):
     return np.array([int(np.argmax(codes == c)) for c in range(count)], dtype=np.intp)
 
 
-def _row_codes(codes, text, ordered):
-    """Survey codes from factorized keys (terms by first appearance, phases in time order),
-    and the terms in that order."""
-    firsts = _first_rows(codes[1], len(text[1]))
+def _row_codes(codes, text, ordered, firsts):
+    """Survey codes from factorized keys (terms by first appearance, ``firsts`` the first row
+    of each term code; phases in time order), and the terms in that order."""
     by_appearance = np.argsort(firsts, kind="stable")
     term_rank = np.empty(firsts.size, dtype=np.intp)
     term_rank[by_appearance] = np.arange(firsts.size)

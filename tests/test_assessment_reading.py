@@ -9,10 +9,10 @@ import assessment.table as table_module
 from assessment.analysis import analyze
 from assessment.answers import SCALES
 from assessment.cli import main
-from assessment.columns import factorize
+from assessment.columns import factorize, factorize_rows
 from assessment.phases import order_phases
 from assessment.survey import load_survey
-from assessment.table import read_table
+from assessment.table import decode, read_table
 
 ITEMS = "item,goal\nQ1,A\nQ2,A\nQ3,B\n"
 
@@ -107,9 +107,10 @@ def test_factorize_agrees_with_numpy_unique(distinct, width, ordered):
     column = names[rng.integers(0, distinct, 9000)]
     column = np.sort(column) if ordered else column
     codes, cells = factorize(column)
-    uniq, inverse = np.unique(column, return_inverse=True)
+    uniq, first, inverse = np.unique(column, return_index=True, return_inverse=True)
     assert cells.tolist() == uniq.tolist()
     assert codes.tolist() == inverse.ravel().tolist()
+    assert factorize_rows(column)[1].tolist() == first.tolist()      # each value's first row
 
 
 def test_factorize_of_one_word_cells_orders_them_as_bytes():
@@ -126,6 +127,18 @@ def test_factorize_of_one_word_cells_orders_them_as_bytes():
     assert codes.tolist() == inverse.ravel().tolist()
 
 
+def test_decode_of_ascii_cells_is_each_cells_text():
+    # widened byte by byte: an empty cell, a NUL inside a cell, cells as wide as the dtype,
+    # a strided view, and a non-ASCII column (the decoder's path) all read as Python decodes
+    rng = np.random.default_rng(11)
+    words = [b"", b"a\x00b", b"Fall 2008", b"x" * 9, *(bytes(rng.integers(1, 128, rng.integers(
+        0, 10)).astype(np.uint8)) for _ in range(300))]
+    for cells in (np.array(words), np.array(words)[::3], np.array(words + ["é".encode()])):
+        text = decode(cells)
+        assert text.tolist() == [c.decode() for c in cells.tolist()]
+    assert decode(np.array(words)).dtype == np.array(words).astype(str).dtype     # U9
+
+
 @pytest.mark.parametrize("prefix", [b"", b"student-0000"])     # one word a cell, or two
 def test_factorize_of_short_runs_codes_every_row_as_numpy_unique(prefix):
     # a student's rows one after the other, runs of 1 to 3 rows, a value in several runs
@@ -134,9 +147,10 @@ def test_factorize_of_short_runs_codes_every_row_as_numpy_unique(prefix):
     names = np.array([prefix + f"s{v}".encode() for v in rng.integers(0, 500, 3000)])
     column = np.repeat(names, rng.integers(1, 4, names.size))
     codes, cells = factorize(column)
-    uniq, inverse = np.unique(column, return_inverse=True)
+    uniq, first, inverse = np.unique(column, return_index=True, return_inverse=True)
     assert cells.tolist() == uniq.tolist()
     assert codes.tolist() == inverse.ravel().tolist()
+    assert factorize_rows(column)[1].tolist() == first.tolist()      # each value's first row
 
 
 @pytest.mark.parametrize("prefix", [b"", b"student-0000"])     # one word a cell, or two

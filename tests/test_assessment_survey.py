@@ -55,6 +55,10 @@ def test_long_layout_gives_the_same_survey(files, tmp_path):
     (lambda t: t.replace("s2,F08,post,3,4,3", "s1,F08,pre,3,4,3"),
      r"row 5, column student_id: student 's1', term 'F08', phase 'pre' is repeated "
      r"\(first on row 2; --duplicates first\|last keeps one\)"),
+    (lambda t: t.replace("s2,F08,pre,2,2,3", ",F08,pre,2,2,3"),
+     r"survey.csv, row 4, column student_id: empty student_id cell"),
+    (lambda t: t.replace("s3,F08,post,5,5,4", "s3,,post,5,5,4"),
+     r"survey.csv, row 7, column term: empty term cell"),
     (lambda t: t.replace("student_id,", "sid,"), r"row 1: missing column 'student_id'"),
     (lambda t: t.replace("Q1,Q2,Q3", "Q7,Q8,Q9"), r"row 1: no column is an item of"),
     (lambda t: t.replace("s3,F08,pre,4,3,3", "s3,F08,pre,4,3"), r"row 6: 5 cells"),
@@ -66,6 +70,19 @@ def test_long_layout_gives_the_same_survey(files, tmp_path):
 def test_bad_survey_raises_with_place(files, edit, message):
     with pytest.raises(ValueError, match=message):
         load_survey(*files(edit(GOOD)))
+
+
+@pytest.mark.parametrize("duplicates,terms,phases", [
+    ("first", ["S09", "F08"], ["pre", "post"]), ("last", ["F08", "S09"], ["pre", "post"])])
+def test_terms_and_phases_in_order_of_the_kept_rows(files, duplicates, terms, phases):
+    # the first row (term S09, phase post) is repeated later: kept (first) it makes S09 the
+    # first term; dropped (last), F08 comes first, as the kept rows read
+    text = ("student_id,term,phase,Q1,Q2,Q3\n" "s9,S09,post,3,4,2\n"
+            + GOOD.split("\n", 1)[1] + "s9,S09,pre,2,2,2\ns9,S09,post,4,4,4\n")
+    s = load_survey(*files(text), duplicates=duplicates)
+    assert s.terms == terms and s.phases == phases
+    kept = 2 if duplicates == "first" else 10               # the post row kept (file line)
+    assert s.row_line[s.term == "S09"].tolist() == sorted([kept, 9])
 
 
 def test_bad_item_map(files):
