@@ -102,6 +102,8 @@ def _groups(survey):
         used = np.zeros(size, dtype=bool)
         used[key] = True
         keys = np.flatnonzero(used)
+        if keys.size == size:                 # every term has every student: no numbering
+            return key, keys // max(n_ids, 1)
         number = np.cumsum(used, dtype=np.int64)
         number -= 1
         group = number[key]

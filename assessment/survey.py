@@ -292,9 +292,17 @@ def _resolve_duplicates(codes, files, lines, text, paths, duplicates):
     def key_of(r):                                 # student, term and phase of row r
         return [str(t[c[r]]) for t, c in zip(text, codes)]
 
-    key = (codes[0] * (codes[1].max() + 1) + codes[1]) * (codes[2].max() + 1) + codes[2]
-    if int(key.max()) < 16 * key.size + 1024 and np.bincount(key).max() < 2:
-        return None, []                            # counted, not sorted: no repeat
+    # in place: each temporary is as long as the file
+    key = np.multiply(codes[0], codes[1].max() + 1, dtype=np.int64)
+    key += codes[1]
+    key *= codes[2].max() + 1
+    key += codes[2]
+    top = int(key.max())
+    if top < 16 * key.size + 1024:                 # marked, not sorted: as many keys as rows
+        seen = np.zeros(top + 1, dtype=bool)
+        seen[key] = True
+        if np.count_nonzero(seen) == key.size:
+            return None, []
     order = np.argsort(key, kind="stable")         # file order within equal keys
     same = key[order][1:] == key[order][:-1]
     if not same.any():
