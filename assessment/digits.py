@@ -209,6 +209,18 @@ class ByteColumns(Sequence):
         return self._cells[j]
 
 
+def _put(column, cells, n, most):
+    """``cells`` written into rows ``n`` on of a byte column made for ``most`` rows (made, or
+    made wider and its ``n`` rows so far copied, when ``cells`` are wider than it): the
+    chunks' cells without a list of them and their concatenation (a copy of every key)."""
+    if column.size < most or column.itemsize < cells.itemsize:
+        wider = np.empty(most, dtype=f"S{max(cells.itemsize, column.itemsize)}")
+        wider[:n] = column[:n]
+        column = wider
+    column[n:n + cells.size] = cells
+    return column
+
+
 def scan_digits(data, start, ncols, delimiter, first_line):
     """The byte columns of an unquoted body in the usual layout, or ``None``.
 
@@ -264,7 +276,7 @@ def scan_digits(data, start, ncols, delimiter, first_line):
     buf = np.frombuffer(data, dtype=np.uint8, count=end)
     most = (end - start) // (2 * q + 1) + 1          # a line holds at least its tail
     values = np.empty((most, q), dtype=np.uint8)
-    parts = [[] for _ in range(p)]
+    keys = [np.empty(0, dtype="S1")] * p
     pos, n = start, 0
     while pos < end:
         stop = min(pos + _CHUNK, end)
@@ -281,11 +293,11 @@ def scan_digits(data, start, ncols, delimiter, first_line):
         cells = _keys(buf, begins, key_length, p, delimiter)
         if cells is None:
             return None
-        for part, column in zip(parts, cells):
-            part.append(column)
+        for j, column in enumerate(cells):
+            keys[j] = _put(keys[j], column, n, most)
         n += m
         pos = stop
     values = values[:n]
-    columns = ByteColumns([np.concatenate(part) for part in parts], values)
+    columns = ByteColumns([column[:n] for column in keys], values)
     lines = first_line + np.arange(n, dtype=np.int64)
     return columns, lines, (p, values)
