@@ -69,14 +69,17 @@ def _blank_past(rows, lengths):
     np.multiply(rows, mask, out=rows)
 
 
-def _cells(buf, begins, bounds, j):
-    """Byte column ``j`` of the key region: cells ``[bounds[:, j], bounds[:, j + 1])``."""
+def _cells(buf, begins, bounds, j, keys):
+    """Byte column ``j`` of the key region: cells ``[bounds[:, j], bounds[:, j + 1])``;
+    ``keys`` are the lines' key windows (:func:`_keys`), whose first bytes are the first
+    column's (copied from them, not gathered from the file again)."""
     start = bounds[:, j] + (j > 0)             # past the delimiter before it
     lengths = bounds[:, j + 1] - start
     width = int(lengths.max(initial=0))
     if width == 0:
         return np.zeros(begins.size, dtype="S1")
-    rows = _windows(buf, begins + start, width)
+    rows = np.ascontiguousarray(keys[:, :width]) if j == 0 else _windows(
+        buf, begins + start, width)
     if int(lengths.min()) < width:             # (cells all as wide need no blanking)
         _blank_past(rows, lengths)
     return rows.view(f"S{width}").ravel()
@@ -172,7 +175,7 @@ def _keys(buf, begins, key_length, p, delimiter):
     bounds = np.empty((n, p + 1), dtype=np.int64)
     bounds[:, 0], bounds[:, -1] = 0, key_length
     bounds[:, 1:-1] = (flat & ((1 << shift) - 1)).reshape(n, p - 1)
-    return [_cells(buf, begins, bounds, j) for j in range(p)]
+    return [_cells(buf, begins, bounds, j, keys) for j in range(p)]
 
 
 class ByteColumns(Sequence):
