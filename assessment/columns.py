@@ -240,8 +240,9 @@ def factorize(column):
 
     Notes
     -----
-    The cells are compared as 8-byte words (``uint64``), one ``np.unique`` per word, which is
-    several times faster than sorting byte strings.
+    The cells are compared as 8-byte words (``uint64``; cells of 1, 2 or 4 bytes as one word
+    that wide), one ``np.unique`` per word, which is several times faster than sorting byte
+    strings.
 
     Examples
     --------
@@ -273,9 +274,15 @@ def factorize_rows(column):
     >>> factorize_rows(np.array([b"s10", b"s2", b"s10", b"s2"]))[1].tolist()
     [0, 1]
     """
-    n = column.size
-    words = -(-max(column.dtype.itemsize, 1) // 8)
-    padded = np.ascontiguousarray(column.astype(f"S{8 * words}")).view(">u8").reshape(n, words)
+    n, width = column.size, column.dtype.itemsize
+    if width in (1, 2, 4) and column.flags.c_contiguous:
+        # one word as wide as the cells (terms, phases): their bytes read big-endian, in
+        # native order for the comparisons, instead of a cast of every cell to 8 bytes
+        padded = column.view(f">u{width}").astype(f"u{width}").reshape(n, 1)
+    else:
+        words = -(-max(width, 1) // 8)
+        padded = np.ascontiguousarray(column.astype(f"S{8 * words}")).view(">u8").reshape(
+            n, words)
     start = _run_start_mask(padded)
     few = _few_distinct(padded, start)
     if few is not None:

@@ -127,6 +127,24 @@ def test_factorize_of_one_word_cells_orders_them_as_bytes():
     assert codes.tolist() == inverse.ravel().tolist()
 
 
+@pytest.mark.parametrize("width", [1, 2, 4])
+@pytest.mark.parametrize("ordered", [False, True])
+def test_factorize_of_narrow_cells_agrees_with_numpy_unique(width, ordered):
+    # cells of 1, 2 or 4 bytes are one word that wide: shorter and empty cells, bytes above
+    # 127, few values or many, in runs or not, code as np.unique orders the bytes
+    rng = np.random.default_rng(width)
+    for distinct in (2, 40, 300):
+        names = np.unique(np.array([bytes(rng.integers(0, 256, rng.integers(0, width + 1))
+                                          .astype(np.uint8)) for _ in range(distinct)],
+                                   dtype=f"S{width}"))
+        column = names[rng.integers(0, names.size, 6000)]
+        column = np.sort(column) if ordered else column
+        codes, first = factorize_rows(column)
+        uniq, index, inverse = np.unique(column, return_index=True, return_inverse=True)
+        assert codes.tolist() == inverse.ravel().tolist()
+        assert first.tolist() == index.tolist()
+
+
 def test_decode_of_ascii_cells_is_each_cells_text():
     # widened byte by byte: an empty cell, a NUL inside a cell, cells as wide as the dtype,
     # a strided view, and a non-ASCII column (the decoder's path) all read as Python decodes
