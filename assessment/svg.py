@@ -8,7 +8,6 @@ bars, horizontal lines, tick labels and a title, and the figure is serialised by
 """
 
 import html
-import re
 
 import numpy as np
 
@@ -27,17 +26,18 @@ def _num(value):
     return f"{value:.2f}".rstrip("0").rstrip(".")
 
 
-_NO_DECIMALS = re.compile(r'\.00"')
-_ONE_DECIMAL = re.compile(r'(\.[0-9])0"')
-
-
 def _quoted_nums(template, values):
     """``template`` (with ``%.2f`` in quotes) filled with ``values`` and repeated: the text
-    ``_num`` gives each value, made by one formatting and two substitutions instead of
-    a call per value (thousands of points per figure)."""
+    ``_num`` gives each value, made by one formatting and ten replacements of the trailing
+    zeros before a quote (``.00"``, then ``.10"`` to ``.90"``; none makes another) instead
+    of a call per value (thousands of points per figure), or a pattern's substitution per
+    value."""
     per = template.count("%.2f")
     text = (template * (len(values) // per)) % tuple(values)
-    return _ONE_DECIMAL.sub(r'\1"', _NO_DECIMALS.sub('"', text))
+    text = text.replace('.00"', '"')
+    for digit in "123456789":
+        text = text.replace(f'.{digit}0"', f'.{digit}"')
+    return text
 
 
 class Panel:

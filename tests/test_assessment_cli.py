@@ -161,7 +161,7 @@ def test_three_phases_show_the_greenhouse_geisser_p_and_pairwise(tmp_path):
 
 
 def test_points_text_is_each_coordinate_as_num_writes_it():
-    # the points of a figure are formatted at once (one %-format, two substitutions): the
+    # the points of a figure are formatted at once (one %-format, ten replacements): the
     # same text as a call of _num per value, also for values that round to .x0 or .00
     import numpy as np
 
