@@ -70,11 +70,11 @@ def _blank_past(rows, lengths):
 
 
 def _cells(buf, begins, bounds, j, keys):
-    """Byte column ``j`` of the key region: cells ``[bounds[:, j], bounds[:, j + 1])``;
+    """Byte column ``j`` of the key region: cells ``[bounds[j], bounds[j + 1])``;
     ``keys`` are the lines' key windows (:func:`_keys`), whose first bytes are the first
     column's (copied from them, not gathered from the file again)."""
-    start = bounds[:, j] + (j > 0)             # past the delimiter before it
-    lengths = bounds[:, j + 1] - start
+    start = bounds[j] + (j > 0)                # past the delimiter before it
+    lengths = bounds[j + 1] - start
     width = int(lengths.max(initial=0))
     if width == 0:
         return np.zeros(begins.size, dtype="S1")
@@ -172,9 +172,10 @@ def _keys(buf, begins, key_length, p, delimiter):
             return None
     if _padded_edge(keys, at_delimiter, key_length):
         return None
-    bounds = np.empty((n, p + 1), dtype=np.int64)
-    bounds[:, 0], bounds[:, -1] = 0, key_length
-    bounds[:, 1:-1] = (flat & ((1 << shift) - 1)).reshape(n, p - 1)
+    # a row per bound (each cell's are then contiguous, not a column of every line's)
+    bounds = np.empty((p + 1, n), dtype=np.int64)
+    bounds[0], bounds[-1] = 0, key_length
+    bounds[1:-1] = (flat & ((1 << shift) - 1)).reshape(n, p - 1).T
     return [_cells(buf, begins, bounds, j, keys) for j in range(p)]
 
 
