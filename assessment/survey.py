@@ -471,8 +471,15 @@ def _row_codes(codes, text, ordered, firsts):
     term_rank[by_appearance] = np.arange(firsts.size)
     position = {name: j for j, name in enumerate(ordered)}
     phase_rank = np.array([position[str(name)] for name in text[2]], dtype=np.intp)
-    return ({"student": codes[0], "term": term_rank[codes[1]], "phase": phase_rank[codes[2]]},
+    return ({"student": codes[0], "term": _renumbered(codes[1], term_rank),
+             "phase": _renumbered(codes[2], phase_rank)},
             [str(text[1][c]) for c in by_appearance])
+
+
+def _renumbered(codes, rank):
+    """``rank[codes]``: the codes themselves when ``rank`` keeps every code (terms whose
+    bytes sort as they appear), not a copy as long as the file."""
+    return codes if np.array_equal(rank, np.arange(rank.size)) else rank[codes]
 
 
 def survey_from_arrays(student, term, phase, items, scores, item_map, *, phases=None,
