@@ -198,8 +198,9 @@ def _few_distinct(words, start):
     """Codes and first rows of rows of ``uint64`` words with at most :data:`FEW` distinct
     values, else ``None``; ``start`` marks the first row of each run of equal rows.
 
-    The distinct values are taken from the first rows and every row is looked up among them
-    (``np.searchsorted``, a few comparisons each, cheaper than a sort of millions); a row
+    The distinct values are taken from the first rows; if the first of them are each value
+    once and the column repeats those rows, their codes are repeated, else every row is looked
+    up among them (``np.searchsorted``, a few comparisons each, cheaper than a sort of millions); a row
     whose value is not among them sends the column to the sort. The codes follow the sorted
     values, as ``np.unique``'s would (big-endian words sort as the bytes do).
     """
@@ -212,6 +213,12 @@ def _few_distinct(words, start):
     distinct, first = np.unique(words[:4096], axis=0, return_index=True)
     if distinct.shape[0] > FEW:
         return None
+    period = distinct.shape[0]
+    if int(first.max()) < period and (words[period:] == words[:-period]).all():
+        # the first rows hold every value once and the column repeats them (each student's
+        # phases in one order): their codes repeated, with one comparison of all rows
+        _, codes = np.unique(words[:period], axis=0, return_inverse=True)
+        return np.tile(codes.ravel(), -(-n // period))[:n], first
     if words.shape[1] == 1:
         codes = np.minimum(np.searchsorted(distinct[:, 0], words[:, 0]), distinct.shape[0] - 1)
         if (distinct[codes, 0] != words[:, 0]).any():

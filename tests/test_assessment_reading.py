@@ -145,6 +145,18 @@ def test_factorize_of_narrow_cells_agrees_with_numpy_unique(width, ordered):
         assert first.tolist() == index.tolist()
 
 
+@pytest.mark.parametrize("order", [[b"pre", b"post"], [b"post", b"pre", b"mid"]])
+@pytest.mark.parametrize("last", [None, b"pre", b"mid"])
+def test_factorize_of_repeating_phases_agrees_with_numpy_unique(order, last):
+    # each student's phases in one order, over and over: the first rows' codes repeated; a
+    # last row out of the pattern (or a value not among the first rows) is looked up instead
+    column = np.array(order * 3000 + ([last] if last else []))
+    codes, first = factorize_rows(column)
+    uniq, index, inverse = np.unique(column, return_index=True, return_inverse=True)
+    assert codes.tolist() == inverse.ravel().tolist()
+    assert first.tolist() == index.tolist()
+
+
 def test_decode_of_ascii_cells_is_each_cells_text():
     # widened byte by byte: an empty cell, a NUL inside a cell, cells as wide as the dtype,
     # a strided view, and a non-ASCII column (the decoder's path) all read as Python decodes
