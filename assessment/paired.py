@@ -432,7 +432,9 @@ def goal_scores(survey, *, pooled=True, keep_items=False, item_sums=True):
         # goal x phase x student sums: a goal's (n, k) values are cube[g].T / m,
         # Fortran-ordered, and each phase's scores of a goal are contiguous
         cube = np.full((len(goals), k, n), np.nan, dtype=row_sums.dtype)
-        present = np.zeros((k, n), dtype=bool)
+        # integer answers: a goal's sum is nan only where the student has no row in the phase,
+        # so the cube says who is present (below), and answered every item where present
+        present = None if top is not None and goals else np.zeros((k, n), dtype=bool)
         # a term of every student: its groups are the student codes 0, 1, … in order, its
         # ids all the names (copied, not gathered)
         who = None if n == survey.student_names.size else np.empty(n, dtype=np.intp)
@@ -442,12 +444,16 @@ def goal_scores(survey, *, pooled=True, keep_items=False, item_sums=True):
             # evenly spaced rows (a file sorted by term and student) are read as views
             rows = block_of[b]
             loc = group[rows] - g0
-            present[j, loc] = True
+            if present is not None:
+                present[j, loc] = True
             for g in range(len(goals)):       # 1-D gathers: twice as fast as one 2-D
                 cube[g, j, loc] = row_sums[g, rows]
             if who is not None:                 # student codes: ids made once, below
                 who[loc] = survey.codes["student"][rows]
             blocks.append((rows, loc))
+        integer = present is None
+        if integer:
+            present = ~np.isnan(cube[0])
         complete = present.all(0)
         ids = all_ids[g0:g0 + n]
         if who is None:
@@ -456,8 +462,8 @@ def goal_scores(survey, *, pooled=True, keep_items=False, item_sums=True):
             np.take(survey.student_names, who, out=ids)
         term_ids.append(ids)
         for g, (goal, span) in enumerate(zip(goals, spans)):
-            answered_each = ~np.isnan(cube[g])
-            answered = answered_each.all(0)
+            answered_each = present if integer else ~np.isnan(cube[g])
+            answered = complete if integer else answered_each.all(0)
             keep = complete & answered
             every = bool(keep.all())
             m = len(goals[goal])

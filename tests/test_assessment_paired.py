@@ -90,6 +90,24 @@ def test_fast_goal_scores_equal_a_per_student_loop(seed, shared_ids, likert, ter
             assert row["alpha"][phase] == pytest.approx(expected, rel=1e-12, abs=1e-14, nan_ok=True)
 
 
+@pytest.mark.parametrize("seed", [5, 6])
+def test_integer_answers_with_students_missing_a_phase_equal_a_per_student_loop(seed):
+    # uint8 answers (none missing) whose students lack a phase here and there: who is
+    # present comes from the goal sums, and the excluded are counted as the loop counts them
+    m = messy(seed, phases=("pre", "post"))
+    answers = np.nan_to_num(m.scores, nan=3.0).astype(np.uint8)
+    survey = survey_from_arrays(m.student, m.term, m.phase, ITEMS, answers, GOALS,
+                                phases=["pre", "post"])
+    ref = reference(survey)
+    scores = goal_scores(survey)
+    assert sum(g.n_incomplete for g in scores if not g.pooled) > 0
+    for g in scores:
+        r = ref[g.term, g.goal]
+        assert np.array_equal(g.values, r["values"])
+        assert g.students.tolist() == r["students"]
+        assert (g.n_incomplete, g.n_missing) == (r["n_incomplete"], 0)
+
+
 def test_evenly_spaced_rows_take_the_view_path_and_agree():
     # sorted by term, student, phase: every (term, phase) block is a slice of the rows
     rng = np.random.default_rng(9)
