@@ -69,14 +69,17 @@ def _blank_past(rows, lengths):
     np.multiply(rows, mask, out=rows)
 
 
-def _cells(buf, begins, bounds, j):
-    """Byte column ``j`` of the key region: cells ``[bounds[:, j], bounds[:, j + 1])``."""
-    start = bounds[:, j] + (j > 0)             # past the delimiter before it
-    lengths = bounds[:, j + 1] - start
+def _cells(buf, begins, bounds, j, keys):
+    """Byte column ``j`` of the key region: cells ``[bounds[j], bounds[j + 1])``;
+    ``keys`` are the lines' key windows (:func:`_keys`), whose first bytes are the first
+    column's (copied from them, not gathered from the file again)."""
+    start = bounds[j] + (j > 0)                # past the delimiter before it
+    lengths = bounds[j + 1] - start
     width = int(lengths.max(initial=0))
     if width == 0:
         return np.zeros(begins.size, dtype="S1")
-    rows = _windows(buf, begins + start, width)
+    rows = np.ascontiguousarray(keys[:, :width]) if j == 0 else _windows(
+        buf, begins + start, width)
     if int(lengths.min()) < width:             # (cells all as wide need no blanking)
         _blank_past(rows, lengths)
     return rows.view(f"S{width}").ravel()
@@ -169,10 +172,11 @@ def _keys(buf, begins, key_length, p, delimiter):
             return None
     if _padded_edge(keys, at_delimiter, key_length):
         return None
-    bounds = np.empty((n, p + 1), dtype=np.int64)
-    bounds[:, 0], bounds[:, -1] = 0, key_length
-    bounds[:, 1:-1] = (flat & ((1 << shift) - 1)).reshape(n, p - 1)
-    return [_cells(buf, begins, bounds, j) for j in range(p)]
+    # a row per bound (each cell's are then contiguous, not a column of every line's)
+    bounds = np.empty((p + 1, n), dtype=np.int64)
+    bounds[0], bounds[-1] = 0, key_length
+    bounds[1:-1] = (flat & ((1 << shift) - 1)).reshape(n, p - 1).T
+    return [_cells(buf, begins, bounds, j, keys) for j in range(p)]
 
 
 class ByteColumns(Sequence):
@@ -207,6 +211,18 @@ class ByteColumns(Sequence):
         if j not in self._cells:
             self._cells[j] = (self._values[:, j - len(self._keys)] + np.uint8(_ZERO)).view("S1")
         return self._cells[j]
+
+
+def _put(column, cells, n, most):
+    """``cells`` written into rows ``n`` on of a byte column made for ``most`` rows (made, or
+    made wider and its ``n`` rows so far copied, when ``cells`` are wider than it): the
+    chunks' cells without a list of them and their concatenation (a copy of every key)."""
+    if column.size < most or column.itemsize < cells.itemsize:
+        wider = np.empty(most, dtype=f"S{max(cells.itemsize, column.itemsize)}")
+        wider[:n] = column[:n]
+        column = wider
+    column[n:n + cells.size] = cells
+    return column
 
 
 def scan_digits(data, start, ncols, delimiter, first_line):
@@ -264,7 +280,7 @@ def scan_digits(data, start, ncols, delimiter, first_line):
     buf = np.frombuffer(data, dtype=np.uint8, count=end)
     most = (end - start) // (2 * q + 1) + 1          # a line holds at least its tail
     values = np.empty((most, q), dtype=np.uint8)
-    parts = [[] for _ in range(p)]
+    keys = [np.empty(0, dtype="S1")] * p
     pos, n = start, 0
     while pos < end:
         stop = min(pos + _CHUNK, end)
@@ -281,11 +297,11 @@ def scan_digits(data, start, ncols, delimiter, first_line):
         cells = _keys(buf, begins, key_length, p, delimiter)
         if cells is None:
             return None
-        for part, column in zip(parts, cells):
-            part.append(column)
+        for j, column in enumerate(cells):
+            keys[j] = _put(keys[j], column, n, most)
         n += m
         pos = stop
     values = values[:n]
-    columns = ByteColumns([np.concatenate(part) for part in parts], values)
+    columns = ByteColumns([column[:n] for column in keys], values)
     lines = first_line + np.arange(n, dtype=np.int64)
     return columns, lines, (p, values)

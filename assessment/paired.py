@@ -102,6 +102,8 @@ def _groups(survey):
         used = np.zeros(size, dtype=bool)
         used[key] = True
         keys = np.flatnonzero(used)
+        if keys.size == size:                 # every term has every student: no numbering
+            return key, keys // max(n_ids, 1)
         number = np.cumsum(used, dtype=np.int64)
         number -= 1
         group = number[key]
@@ -136,7 +138,7 @@ def _float32_rows(X, bound):
         yield a, chunk
 
 
-def _row_goal_sums(scores, goal_columns):
+def _row_goal_sums(scores, goal_columns, blocks=None, top=1):
     """Each row's sum over each goal's items, shape (goals, rows); ``nan`` if one is missing.
 
     Integer answers (``uint8``): float32 sums of all goals at once, the product of each chunk
@@ -145,15 +147,31 @@ def _row_goal_sums(scores, goal_columns):
     over the item columns (put goal by goal first if a goal's items are not adjacent).
     Divided by the goal's number of items, either gives the goal scores: the same floats, as
     a float sum of small integers is exact too.
+
+    Returns the sums and ``{block: (sum, sum of squares)}`` of each item over the rows of
+    each of ``blocks`` (``{block: rows}``, term × phase blocks whose rows are slices; integer
+    answers only, up to ``top``): what :func:`column_sums` gives, taken from the same
+    float32 chunks instead of converting every answer again (empty without ``blocks``).
     """
     if scores.dtype == np.uint8:
         weights = np.zeros((scores.shape[1], len(goal_columns)), dtype=np.float32)
         for g, cols in enumerate(goal_columns):
             weights[cols, g] = 1.0
         sums = np.empty((len(goal_columns), scores.shape[0]), dtype=np.float32)
-        for a, chunk in _float32_rows(scores, 1):
+        ranges = {b: range(scores.shape[0])[rows] for b, rows in (blocks or {}).items()}
+        totals = {b: (np.zeros(scores.shape[1]), np.zeros(scores.shape[1])) for b in ranges}
+        ones = np.ones(8192, dtype=np.float32)
+        for a, chunk in _float32_rows(scores, top * top if ranges else 1):
             np.matmul(chunk, weights, out=sums[:, a:a + chunk.shape[0]].T)
-        return sums
+            parts = [(totals[b], part) for b, r in ranges.items()
+                     for part in [_within(r, a, a + chunk.shape[0])] if part is not None]
+            for (total, _), part in parts:
+                total += ones[:len(range(chunk.shape[0])[part])] @ chunk[part]
+            if parts:
+                np.square(chunk, out=chunk)
+            for (_, squares), part in parts:
+                squares += ones[:len(range(chunk.shape[0])[part])] @ chunk[part]
+        return sums, totals
     flat = [c for cols in goal_columns for c in cols]
     if flat != list(range(flat[0], flat[0] + len(flat))):
         scores = scores[:, flat]
@@ -161,7 +179,17 @@ def _row_goal_sums(scores, goal_columns):
     sizes = [len(cols) for cols in goal_columns]
     starts = flat[0] + np.concatenate([[0], np.cumsum(sizes)[:-1]])
     view = scores[:, flat[0]:flat[-1] + 1]
-    return np.add.reduceat(view, starts - flat[0], axis=1).T
+    return np.add.reduceat(view, starts - flat[0], axis=1).T, {}
+
+
+def _within(rows, a, b):
+    """The rows of ``rows`` (a range with a positive step) from ``a`` up to ``b``, as a slice
+    of a chunk whose first row is ``a``, or ``None`` if there are none."""
+    first = max(0, -(-(a - rows.start) // rows.step))
+    last = min(len(rows), -(-(b - rows.start) // rows.step))
+    if first >= last:
+        return None
+    return slice(rows[first] - a, rows[last - 1] - a + 1, rows.step)
 
 
 def block_rows(survey):
@@ -175,20 +203,49 @@ def block_rows(survey):
 
     Returns
     -------
-    order : numpy.ndarray of intp
-        Row numbers, block by block, each block's rows in file order.
-    bounds : numpy.ndarray of int
+    rows : list of slice or numpy.ndarray
         Block ``b = term * k + phase`` (codes of ``survey.codes``, k phases) holds the rows
-        ``order[bounds[b]:bounds[b + 1]]``.
+        ``rows[b]``, in file order: a slice when they are evenly spaced (a file sorted by
+        term and student), else their row numbers.
+    sizes : list of int
+        Rows of each block.
     """
     if survey.block_rows is None:
-        k, n_terms = len(survey.phases), len(survey.terms)
-        label = (survey.codes["term"] * k + survey.codes["phase"]).astype(
-            np.int16 if n_terms * k < 2**15 else np.int64)
-        order = np.argsort(label, kind="stable")          # radix sort for small ints
-        bounds = np.concatenate([[0], np.cumsum(np.bincount(label, minlength=n_terms * k))])
-        survey.block_rows = order, bounds
+        survey.block_rows = _interleaved_blocks(survey) or _sorted_blocks(survey)
     return survey.block_rows
+
+
+def _interleaved_blocks(survey):
+    """The blocks of a file sorted by term whose every term repeats one order of the k
+    phases (each student's pre row, then his post row): slices, found by comparing each
+    row's phase with the term's pattern instead of sorting; ``None`` for another file."""
+    term, phase = survey.codes["term"], survey.codes["phase"]
+    k, n_terms, n = len(survey.phases), len(survey.terms), term.size
+    ends = np.flatnonzero(term[1:] != term[:-1]) + 1
+    if n == 0 or ends.size != n_terms - 1:         # a term in two runs (or none)
+        return None
+    rows, sizes = [None] * (n_terms * k), [0] * (n_terms * k)
+    for a, b in zip([0, *ends.tolist()], [*ends.tolist(), n]):
+        pattern = phase[a:a + k]
+        if (b - a) % k or sorted(pattern.tolist()) != list(range(k)) or not (
+                phase[a:b].reshape(-1, k) == pattern).all():
+            return None
+        for offset, j in enumerate(pattern.tolist()):
+            block = int(term[a]) * k + j
+            rows[block], sizes[block] = slice(a + offset, b, k), (b - a) // k
+    return rows, sizes
+
+
+def _sorted_blocks(survey):
+    """The blocks of any survey, by a stable sort of the rows' block labels."""
+    k, n_terms = len(survey.phases), len(survey.terms)
+    label = (survey.codes["term"] * k + survey.codes["phase"]).astype(
+        np.int16 if n_terms * k < 2**15 else np.int64)
+    order = np.argsort(label, kind="stable")          # radix sort for small ints
+    sizes = np.bincount(label, minlength=n_terms * k)
+    bounds = np.concatenate([[0], np.cumsum(sizes)])
+    return ([as_slice(order[bounds[b]:bounds[b + 1]]) for b in range(n_terms * k)],
+            sizes.tolist())
 
 
 def block_totals(survey, rows, block):
@@ -323,9 +380,10 @@ def goal_scores(survey, *, pooled=True, keep_items=False, item_sums=True):
     Vectorised: rows are numbered by term × student without sorting (direct addressing, or
     one ``np.unique`` when the ids are too sparse), goal scores of every row come from one
     pass over the answers (``_row_goal_sums``; exact float32 products for integer
-    answers), rows are put in term × phase blocks by a radix sort of the small block label,
-    and the item sums per block are taken once for all items, on a view when the block's
-    rows are evenly spaced (a file sorted by term and student).
+    answers), rows are put in term × phase blocks (slices of a file sorted by term and
+    student, found without sorting; else a radix sort of the small block label), and the
+    item sums per block are taken once for all items, on a view when the block's rows are
+    evenly spaced.
     ``tests/test_assessment_paired.py`` compares the result with a per-student loop.
 
     Examples
@@ -352,11 +410,16 @@ def goal_scores(survey, *, pooled=True, keep_items=False, item_sums=True):
     k, n_terms = len(survey.phases), len(survey.terms)
     scores = answer_matrix(survey)
     group, group_term = _groups(survey)
-    row_sums = _row_goal_sums(scores, list(goals.values()))
-    order, block_bounds = block_rows(survey)
+    block_of, _ = block_rows(survey)
+    top = int(scores.max(initial=0)) if scores.dtype == np.uint8 else None
+    # the item sums of the blocks that are slices from the goal sums' own pass
+    fused = {b: rows for b, rows in enumerate(block_of) if isinstance(rows, slice)
+             and b not in survey.block_sums} if item_sums and top is not None else {}
+    row_sums, totals = _row_goal_sums(scores, list(goals.values()), fused, top)
+    survey.block_sums.update(totals)
     term_bounds = np.searchsorted(group_term, np.arange(n_terms + 1))
     # integer answers, two phases: the statistics from the counts of each pair of scores
-    levels = (int(scores.max(initial=0)) if scores.dtype == np.uint8 and k == 2 else None)
+    levels = top if k == 2 else None
     # each goal's scores of all terms in one column-major array, a term's students after the
     # previous term's: a term's values are a view of it and the pooled term's all of it, not
     # a copy of the terms' (16 MB a goal on 2 M rows)
@@ -369,26 +432,38 @@ def goal_scores(survey, *, pooled=True, keep_items=False, item_sums=True):
         # goal x phase x student sums: a goal's (n, k) values are cube[g].T / m,
         # Fortran-ordered, and each phase's scores of a goal are contiguous
         cube = np.full((len(goals), k, n), np.nan, dtype=row_sums.dtype)
-        present = np.zeros((k, n), dtype=bool)
-        who = np.empty(n, dtype=np.intp)        # student codes: ids made once, below
+        # integer answers: a goal's sum is nan only where the student has no row in the phase,
+        # so the cube says who is present (below), and answered every item where present
+        present = None if top is not None and goals else np.zeros((k, n), dtype=bool)
+        # a term of every student: its groups are the student codes 0, 1, … in order, its
+        # ids all the names (copied, not gathered)
+        who = None if n == survey.student_names.size else np.empty(n, dtype=np.intp)
         blocks = []
         for j in range(k):
             b = t * k + j
             # evenly spaced rows (a file sorted by term and student) are read as views
-            rows = as_slice(order[block_bounds[b]:block_bounds[b + 1]])
+            rows = block_of[b]
             loc = group[rows] - g0
-            present[j, loc] = True
+            if present is not None:
+                present[j, loc] = True
             for g in range(len(goals)):       # 1-D gathers: twice as fast as one 2-D
                 cube[g, j, loc] = row_sums[g, rows]
-            who[loc] = survey.codes["student"][rows]
+            if who is not None:                 # student codes: ids made once, below
+                who[loc] = survey.codes["student"][rows]
             blocks.append((rows, loc))
+        integer = present is None
+        if integer:
+            present = ~np.isnan(cube[0])
         complete = present.all(0)
         ids = all_ids[g0:g0 + n]
-        np.take(survey.student_names, who, out=ids)
+        if who is None:
+            ids[...] = survey.student_names
+        else:
+            np.take(survey.student_names, who, out=ids)
         term_ids.append(ids)
         for g, (goal, span) in enumerate(zip(goals, spans)):
-            answered_each = ~np.isnan(cube[g])
-            answered = answered_each.all(0)
+            answered_each = present if integer else ~np.isnan(cube[g])
+            answered = complete if integer else answered_each.all(0)
             keep = complete & answered
             every = bool(keep.all())
             m = len(goals[goal])

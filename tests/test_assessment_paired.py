@@ -5,7 +5,7 @@ import pytest
 
 from assessment import stats
 from assessment.analysis import analyze_scores
-from assessment.paired import POOLED, goal_scores
+from assessment.paired import POOLED, block_rows, goal_scores
 from assessment.survey import survey_from_arrays
 
 GOALS = {"A": ["Q1", "Q2", "Q3"], "B": ["Q4", "Q6"], "C": ["Q5", "Q7", "Q8", "Q9"]}
@@ -90,6 +90,24 @@ def test_fast_goal_scores_equal_a_per_student_loop(seed, shared_ids, likert, ter
             assert row["alpha"][phase] == pytest.approx(expected, rel=1e-12, abs=1e-14, nan_ok=True)
 
 
+@pytest.mark.parametrize("seed", [5, 6])
+def test_integer_answers_with_students_missing_a_phase_equal_a_per_student_loop(seed):
+    # uint8 answers (none missing) whose students lack a phase here and there: who is
+    # present comes from the goal sums, and the excluded are counted as the loop counts them
+    m = messy(seed, phases=("pre", "post"))
+    answers = np.nan_to_num(m.scores, nan=3.0).astype(np.uint8)
+    survey = survey_from_arrays(m.student, m.term, m.phase, ITEMS, answers, GOALS,
+                                phases=["pre", "post"])
+    ref = reference(survey)
+    scores = goal_scores(survey)
+    assert sum(g.n_incomplete for g in scores if not g.pooled) > 0
+    for g in scores:
+        r = ref[g.term, g.goal]
+        assert np.array_equal(g.values, r["values"])
+        assert g.students.tolist() == r["students"]
+        assert (g.n_incomplete, g.n_missing) == (r["n_incomplete"], 0)
+
+
 def test_evenly_spaced_rows_take_the_view_path_and_agree():
     # sorted by term, student, phase: every (term, phase) block is a slice of the rows
     rng = np.random.default_rng(9)
@@ -102,10 +120,58 @@ def test_evenly_spaced_rows_take_the_view_path_and_agree():
     ref = reference(survey)
     for g in goal_scores(survey):
         assert np.array_equal(g.values, ref[g.term, g.goal]["values"])
+        # every id in each term: the ids are the names, copied whole
+        assert g.students.tolist() == ref[g.term, g.goal]["students"]
         for j in range(k):
             items = ref[g.term, g.goal]["items"][:, j]
             assert np.array_equal(g.item_sums[0][j], items.sum(0))
             assert np.array_equal(g.item_sums[1][j], (items**2).sum(0))
+
+
+@pytest.mark.parametrize("drop", [None, 7, 0])
+def test_block_rows_are_each_term_and_phase_rows_in_file_order(drop):
+    # sorted by term, each term one order of the three phases per student (T1's starts
+    # with post): slices; a row dropped (a student without a phase, also the first row)
+    # breaks the pattern and the rows come from the sort; either way every block holds
+    # exactly the rows of its term and phase, in file order
+    n, phases = 6, ["pre", "mid", "post"]
+    order = {"T0": phases, "T1": ["post", "pre", "mid"], "T2": phases}
+    rows = [(f"s{i}", t, p) for t in order for i in range(n) for p in order[t]]
+    if drop is not None:
+        del rows[drop]
+    student, term, phase = zip(*rows)
+    scores = np.ones((len(rows), len(ITEMS)), dtype=np.uint8)
+    survey = survey_from_arrays(student, term, phase, ITEMS, scores, GOALS, phases=phases)
+    blocks, sizes = block_rows(survey)
+    everything = np.arange(len(rows))
+    for t, name in enumerate(order):
+        for j, ph in enumerate(phases):
+            expected = np.flatnonzero((np.array(term) == name) & (np.array(phase) == ph))
+            assert everything[blocks[t * 3 + j]].tolist() == expected.tolist()
+            assert sizes[t * 3 + j] == expected.size
+    assert all(isinstance(b, slice) for b in blocks) or drop is not None
+
+
+@pytest.mark.parametrize("top", [5, 9])
+def test_block_item_sums_from_the_goal_sums_pass_equal_plain_sums(top):
+    # sorted by term (terms of 2,500 to 3,500 students): the blocks are slices that the
+    # 8,192-row chunks of the goal sums cut anywhere; each block's item sums and sums of
+    # squares must be the integer sums over its rows
+    rng = np.random.default_rng(top)
+    sizes = [3000, 2500, 3500]
+    student = [f"s{i}" for n in sizes for i in range(n) for _ in range(2)]
+    term = [f"T{t}" for t, n in enumerate(sizes) for _ in range(2 * n)]
+    phase = ["pre", "post"] * sum(sizes)
+    answers = rng.integers(1, top + 1, (len(student), len(ITEMS)), dtype=np.uint8)
+    survey = survey_from_arrays(student, term, phase, ITEMS, answers, GOALS)
+    goal_scores(survey)
+    wide = answers.astype(np.int64)
+    for t in range(len(sizes)):
+        for j, name in enumerate(survey.phases):
+            rows = (np.array(term) == f"T{t}") & (np.array(phase) == name)
+            total, squares = survey.block_sums[t * 2 + j]
+            assert total.tolist() == wide[rows].sum(0).tolist()
+            assert squares.tolist() == (wide[rows] ** 2).sum(0).tolist()
 
 
 def test_without_item_sums_the_scores_are_the_same():

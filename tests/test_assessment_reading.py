@@ -9,10 +9,10 @@ import assessment.table as table_module
 from assessment.analysis import analyze
 from assessment.answers import SCALES
 from assessment.cli import main
-from assessment.columns import factorize
+from assessment.columns import factorize, factorize_rows
 from assessment.phases import order_phases
 from assessment.survey import load_survey
-from assessment.table import read_table
+from assessment.table import decode, read_table
 
 ITEMS = "item,goal\nQ1,A\nQ2,A\nQ3,B\n"
 
@@ -107,9 +107,10 @@ def test_factorize_agrees_with_numpy_unique(distinct, width, ordered):
     column = names[rng.integers(0, distinct, 9000)]
     column = np.sort(column) if ordered else column
     codes, cells = factorize(column)
-    uniq, inverse = np.unique(column, return_inverse=True)
+    uniq, first, inverse = np.unique(column, return_index=True, return_inverse=True)
     assert cells.tolist() == uniq.tolist()
     assert codes.tolist() == inverse.ravel().tolist()
+    assert factorize_rows(column)[1].tolist() == first.tolist()      # each value's first row
 
 
 def test_factorize_of_one_word_cells_orders_them_as_bytes():
@@ -124,6 +125,62 @@ def test_factorize_of_one_word_cells_orders_them_as_bytes():
     uniq, inverse = np.unique(column, return_inverse=True)
     assert cells.dtype == column.dtype and cells.tolist() == uniq.tolist()
     assert codes.tolist() == inverse.ravel().tolist()
+
+
+@pytest.mark.parametrize("width", [1, 2, 4])
+@pytest.mark.parametrize("ordered", [False, True])
+def test_factorize_of_narrow_cells_agrees_with_numpy_unique(width, ordered):
+    # cells of 1, 2 or 4 bytes are one word that wide: shorter and empty cells, bytes above
+    # 127, few values or many, in runs or not, code as np.unique orders the bytes
+    rng = np.random.default_rng(width)
+    for distinct in (2, 40, 300):
+        names = np.unique(np.array([bytes(rng.integers(0, 256, rng.integers(0, width + 1))
+                                          .astype(np.uint8)) for _ in range(distinct)],
+                                   dtype=f"S{width}"))
+        column = names[rng.integers(0, names.size, 6000)]
+        column = np.sort(column) if ordered else column
+        codes, first = factorize_rows(column)
+        uniq, index, inverse = np.unique(column, return_index=True, return_inverse=True)
+        assert codes.tolist() == inverse.ravel().tolist()
+        assert first.tolist() == index.tolist()
+
+
+@pytest.mark.parametrize("order", [[b"pre", b"post"], [b"post", b"pre", b"mid"]])
+@pytest.mark.parametrize("last", [None, b"pre", b"mid"])
+def test_factorize_of_repeating_phases_agrees_with_numpy_unique(order, last):
+    # each student's phases in one order, over and over: the first rows' codes repeated; a
+    # last row out of the pattern (or a value not among the first rows) is looked up instead
+    column = np.array(order * 3000 + ([last] if last else []))
+    codes, first = factorize_rows(column)
+    uniq, index, inverse = np.unique(column, return_index=True, return_inverse=True)
+    assert codes.tolist() == inverse.ravel().tolist()
+    assert first.tolist() == index.tolist()
+
+
+def test_decode_of_ascii_cells_is_each_cells_text():
+    # widened byte by byte: an empty cell, a NUL inside a cell, cells as wide as the dtype,
+    # a strided view, and a non-ASCII column (the decoder's path) all read as Python decodes
+    rng = np.random.default_rng(11)
+    words = [b"", b"a\x00b", b"Fall 2008", b"x" * 9, *(bytes(rng.integers(1, 128, rng.integers(
+        0, 10)).astype(np.uint8)) for _ in range(300))]
+    for cells in (np.array(words), np.array(words)[::3], np.array(words + ["é".encode()])):
+        text = decode(cells)
+        assert text.tolist() == [c.decode() for c in cells.tolist()]
+    assert decode(np.array(words)).dtype == np.array(words).astype(str).dtype     # U9
+
+
+@pytest.mark.parametrize("prefix", [b"", b"student-0000"])     # one word a cell, or two
+def test_factorize_of_short_runs_codes_every_row_as_numpy_unique(prefix):
+    # a student's rows one after the other, runs of 1 to 3 rows, a value in several runs
+    # (the same id in another term): each run is sorted once, its code repeated over it
+    rng = np.random.default_rng(5)
+    names = np.array([prefix + f"s{v}".encode() for v in rng.integers(0, 500, 3000)])
+    column = np.repeat(names, rng.integers(1, 4, names.size))
+    codes, cells = factorize(column)
+    uniq, first, inverse = np.unique(column, return_index=True, return_inverse=True)
+    assert cells.tolist() == uniq.tolist()
+    assert codes.tolist() == inverse.ravel().tolist()
+    assert factorize_rows(column)[1].tolist() == first.tolist()      # each value's first row
 
 
 @pytest.mark.parametrize("prefix", [b"", b"student-0000"])     # one word a cell, or two
