@@ -266,3 +266,20 @@ def build_tree(root, hidden, sources=None):
     with open(manifest, "w", opener=lambda path, flags: os.open(path, flags, 0o600)) as fh:
         json.dump(info, fh)
     return dict(info, reused=kept, added=todo)
+
+
+def main():
+    """Build a tree in a process of its own: ``python chroot_tree.py`` with a JSON job on stdin.
+
+    The job is ``{"root", "hide", "sources"}``, the arguments of :func:`build_tree`. The
+    grader builds a batch's tree beside the fork server's imports and its own work (a
+    master running in a thread): in one of its threads, the build's Python loop would wait
+    for the interpreter lock that thread holds. The file runs by its path (``python -I``):
+    it imports the standard library only, not the grader's package.
+    """
+    job = json.load(sys.stdin)
+    build_tree(job["root"], job["hide"], job["sources"])
+
+
+if __name__ == "__main__":
+    main()

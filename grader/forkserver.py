@@ -288,15 +288,17 @@ class ForkServer:
         return self
 
     def _begin_tree(self, hide):
-        """Build the container tier's batch tree here, while the server preloads.
+        """Build the container tier's batch tree while the server preloads.
 
         A tree is some 30,000 links, a second of the kernel's time that the server would
         otherwise spend after its imports, before the first sandbox. The sources are the
         server's as far as they are known before it imports anything (its module path and
         the interpreter's folders); the server links what its imports add and uses this
         tree only when it was built with the same hidden paths
-        (:func:`grader.chroot_tree.build_tree`). A kept tree (``GRADER_TREE``) is left to
-        the server, which reuses it.
+        (:func:`grader.chroot_tree.build_tree`). The build runs in a process of its own
+        (:func:`grader.chroot_tree.main`): beside a master running in one of this process's
+        threads, it took 2-3 s instead of 1. A kept tree (``GRADER_TREE``) is left to the
+        server, which reuses it.
 
         Parameters
         ----------
@@ -306,11 +308,18 @@ class ForkServer:
         if self.needs["tier"] != "container" or self._kept_tree:
             return
         from . import chroot_tree
+        job = json.dumps({"root": chroot_tree.batch_root(self._confdir), "hide": hide,
+                          "sources": chroot_tree.tree_sources(self._module_path)})
         try:
-            chroot_tree.build_tree(chroot_tree.batch_root(self._confdir), hide,
-                                   chroot_tree.tree_sources(self._module_path))
-        except OSError as exc:        # the server builds it then, or says why it cannot
-            log.info("the batch tree was left to the fork server: %s", exc)
+            run = subprocess.run([sys.executable, "-I", "-S", chroot_tree.__file__], input=job,
+                                 text=True, capture_output=True, timeout=START_TIMEOUT)
+        except (OSError, subprocess.TimeoutExpired) as exc:
+            run = None
+            why = str(exc)
+        else:
+            why = (run.stderr.strip().splitlines() or [""])[-1]
+        if run is None or run.returncode:    # the server builds it then, or says why it cannot
+            log.info("the batch tree was left to the fork server: %s", why)
 
     def spawn(self, *, limits, hide, isolate=True, drop=True):
         """Fork a new sandbox; return its :class:`Sandbox` handle.

@@ -97,6 +97,25 @@ def test_a_tree_of_fewer_sources_is_completed_to_what_a_new_build_holds_and_repl
     assert not last["reused"] and not os.path.exists(root + str(src / "pkg"))
 
 
+def test_a_tree_built_by_the_file_run_on_its_own_is_the_one_built_here(tmp_path, sources):
+    # the grader builds a batch's tree in a process of its own (python -I chroot_tree.py)
+    import json
+    import subprocess
+    import sys
+    src, alone, hidden = sources
+    wanted = [str(src / "pkg"), str(alone)]
+    here = chroot_tree.build_tree(str(tmp_path / "here"), hidden, wanted)
+    job = json.dumps({"root": str(tmp_path / "there"), "hide": hidden, "sources": wanted})
+    run = subprocess.run([sys.executable, "-I", "-S", chroot_tree.__file__], input=job, text=True,
+                         capture_output=True, timeout=60)
+    assert run.returncode == 0, run.stderr
+    assert _entries(str(tmp_path / "there")) == _entries(str(tmp_path / "here")) and here["files"] == 3
+    with open(tmp_path / "there" / chroot_tree.MANIFEST) as fh:
+        there = json.load(fh)
+    assert there["sources"] == wanted and there["files"] == 3
+    assert not os.path.exists(tmp_path / "there" / str(src / "pkg" / "secret").lstrip("/"))
+
+
 @pytest.mark.skipif("container" not in isolation.available_tiers(), reason="the container tier needs root")
 def test_the_grader_begins_the_batch_tree_and_the_server_keeps_and_completes_it(monkeypatch, tmp_path):
     # the server links what its imports add to the grader's part: the tree is a new build's
