@@ -310,16 +310,14 @@ class ForkServer:
         from . import chroot_tree
         job = json.dumps({"root": chroot_tree.batch_root(self._confdir), "hide": hide,
                           "sources": chroot_tree.tree_sources(self._module_path)})
-        try:
-            run = subprocess.run([sys.executable, "-I", "-S", chroot_tree.__file__], input=job,
-                                 text=True, capture_output=True, timeout=START_TIMEOUT)
+        try:      # on failure the server builds the tree, or says why it cannot
+            subprocess.run([sys.executable, "-I", "-S", chroot_tree.__file__], input=job, text=True,
+                           capture_output=True, timeout=START_TIMEOUT, check=True)
+        except subprocess.CalledProcessError as exc:
+            log.info("the batch tree was left to the fork server: %s",
+                     (exc.stderr.strip().splitlines() or [""])[-1])
         except (OSError, subprocess.TimeoutExpired) as exc:
-            run = None
-            why = str(exc)
-        else:
-            why = (run.stderr.strip().splitlines() or [""])[-1]
-        if run is None or run.returncode:    # the server builds it then, or says why it cannot
-            log.info("the batch tree was left to the fork server: %s", why)
+            log.info("the batch tree was left to the fork server: %s", exc)
 
     def spawn(self, *, limits, hide, isolate=True, drop=True):
         """Fork a new sandbox; return its :class:`Sandbox` handle.

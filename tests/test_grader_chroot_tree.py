@@ -1,13 +1,17 @@
 """The container tier's file tree (grader.chroot_tree), built from a small folder of known files."""
 
 import glob
+import json
 import os
 import stat
+import subprocess
+import sys
 
 import pytest
 
 from grader import chroot_tree, isolation
 from grader.forkserver import ForkServer
+from grader_support import tree_entries
 
 
 @pytest.fixture
@@ -31,14 +35,6 @@ def sources(tmp_path, monkeypatch):
     monkeypatch.setattr(chroot_tree, "tree_sources", lambda: [str(src / "pkg"), str(alone)])
     hidden = [str(src / "pkg" / "secret"), str(src / "pkg" / "answers.json")]
     return src, alone, hidden
-
-
-def _entries(root):
-    found = set()
-    for folder, dirs, files in os.walk(root):
-        for name in dirs + files:
-            found.add(os.path.relpath(os.path.join(folder, name), root))
-    return found
 
 
 def test_the_tree_links_readable_files_recreates_links_and_leaves_out_the_rest(tmp_path, sources):
@@ -87,7 +83,7 @@ def test_a_tree_of_fewer_sources_is_completed_to_what_a_new_build_holds_and_repl
     assert done["reused"] and sorted(done["added"]) == sorted([str(alone), str(extra)])
     assert os.path.exists(marker)
     os.unlink(marker)
-    assert _entries(root) == _entries(str(tmp_path / "fresh")) and done["files"] == fresh["files"] == 4
+    assert tree_entries(root) == tree_entries(str(tmp_path / "fresh")) and done["files"] == fresh["files"] == 4
     assert not os.path.exists(root + str(extra / "secret.txt"))
     assert chroot_tree.build_tree(root, hidden, full)["added"] == []      # now the same key
     # another hidden path, or a source no longer wanted: built anew, without what it lacks
@@ -99,9 +95,6 @@ def test_a_tree_of_fewer_sources_is_completed_to_what_a_new_build_holds_and_repl
 
 def test_a_tree_built_by_the_file_run_on_its_own_is_the_one_built_here(tmp_path, sources):
     # the grader builds a batch's tree in a process of its own (python -I chroot_tree.py)
-    import json
-    import subprocess
-    import sys
     src, alone, hidden = sources
     wanted = [str(src / "pkg"), str(alone)]
     here = chroot_tree.build_tree(str(tmp_path / "here"), hidden, wanted)
@@ -109,7 +102,7 @@ def test_a_tree_built_by_the_file_run_on_its_own_is_the_one_built_here(tmp_path,
     run = subprocess.run([sys.executable, "-I", "-S", chroot_tree.__file__], input=job, text=True,
                          capture_output=True, timeout=60)
     assert run.returncode == 0, run.stderr
-    assert _entries(str(tmp_path / "there")) == _entries(str(tmp_path / "here")) and here["files"] == 3
+    assert tree_entries(str(tmp_path / "there")) == tree_entries(str(tmp_path / "here")) and here["files"] == 3
     with open(tmp_path / "there" / chroot_tree.MANIFEST) as fh:
         there = json.load(fh)
     assert there["sources"] == wanted and there["files"] == 3
@@ -135,14 +128,14 @@ def test_the_grader_begins_the_batch_tree_and_the_server_keeps_and_completes_it(
     try:
         server.ready(hidden)
         with open(os.path.join(root, chroot_tree.MANIFEST)) as fh:
-            sources = __import__("json").load(fh)["sources"]
+            sources = json.load(fh)["sources"]
         assert os.path.exists(os.path.join(root, "kept"))
         os.unlink(os.path.join(root, "kept"))
         begun = chroot_tree.tree_sources(server._module_path)
         assert all(chroot_tree._under(s, sources) for s in begun)
         assert chroot_tree._under(os.path.dirname(numpy.__file__), sources)
         fresh = chroot_tree.build_tree(str(tmp_path / "fresh"), hidden, sources)
-        assert _entries(root) == _entries(str(tmp_path / "fresh"))
+        assert tree_entries(root) == tree_entries(str(tmp_path / "fresh"))
         assert fresh["files"] > 1000
         assert not os.path.lexists(root + hidden[0])
     finally:

@@ -15,6 +15,7 @@ import pytest
 
 from grader import chroot_tree, isolation
 from grader.forkserver import ForkServer
+from grader_support import tree_entries
 
 
 @pytest.fixture
@@ -32,11 +33,16 @@ def folders(tmp_path):
     return pkg, extra
 
 
-def _entries(root):
-    found = set()
-    for folder, dirs, files in os.walk(root):
-        found.update(os.path.relpath(os.path.join(folder, n), root) for n in dirs + files)
-    return found - {chroot_tree.MANIFEST}
+def _disk_full_at(monkeypatch, name):
+    """Make linking the file ``name`` fail as on a full disk (every other file links)."""
+    link = chroot_tree._link_file
+
+    def full(src, dst):
+        if os.path.basename(src) == name:
+            raise OSError(errno.ENOSPC, "No space left on device")
+        link(src, dst)
+
+    monkeypatch.setattr(chroot_tree, "_link_file", full)
 
 
 def test_a_completion_cut_short_is_not_reused_as_the_tree_it_began_from(tmp_path, folders, monkeypatch):
@@ -45,23 +51,16 @@ def test_a_completion_cut_short_is_not_reused_as_the_tree_it_began_from(tmp_path
     pkg, extra = folders
     root = str(tmp_path / "tree")
     chroot_tree.build_tree(root, [], [str(pkg)])
-    link = chroot_tree._link_file
-
-    def full_at_last(src, dst):
-        if os.path.basename(src) == "z.py":
-            raise OSError(errno.ENOSPC, "No space left on device")
-        link(src, dst)
-
     later = tmp_path / "later"           # linked after extra: extra is whole when it fails
     later.mkdir()
     (later / "z.py").write_text("z = 0\n")
-    monkeypatch.setattr(chroot_tree, "_link_file", full_at_last)
+    _disk_full_at(monkeypatch, "z.py")
     with pytest.raises(OSError):
         chroot_tree.build_tree(root, [], sorted([str(pkg), str(extra), str(later)]))
-    monkeypatch.setattr(chroot_tree, "_link_file", link)
+    monkeypatch.undo()
     chroot_tree.build_tree(root, [], [str(pkg)])
     chroot_tree.build_tree(str(tmp_path / "fresh"), [], [str(pkg)])
-    assert _entries(root) == _entries(str(tmp_path / "fresh"))
+    assert tree_entries(root) == tree_entries(str(tmp_path / "fresh"))
     assert not os.path.lexists(root + str(extra / "c.py"))
 
 
@@ -128,20 +127,13 @@ def test_a_tree_the_grader_began_and_cut_short_is_built_anew(tmp_path, folders, 
     near.mkdir()
     (near / "z.py").write_text("z = 0\n")
     root = str(tmp_path / "tree")
-    link = chroot_tree._link_file
-
-    def full(src, dst):
-        if os.path.basename(src) == "z.py":
-            raise OSError(errno.ENOSPC, "No space left on device")
-        link(src, dst)
-
-    monkeypatch.setattr(chroot_tree, "_link_file", full)
+    _disk_full_at(monkeypatch, "z.py")
     with pytest.raises(OSError):
         chroot_tree.build_tree(root, [], sorted([str(extra), str(near)]))
     monkeypatch.undo()
     info = chroot_tree.build_tree(root, [str(pkg / "private")], [str(pkg)])
     chroot_tree.build_tree(str(tmp_path / "fresh"), [str(pkg / "private")], [str(pkg)])
-    assert not info["reused"] and _entries(root) == _entries(str(tmp_path / "fresh"))
+    assert not info["reused"] and tree_entries(root) == tree_entries(str(tmp_path / "fresh"))
 
 
 def test_a_hidden_source_hides_its_bytecode_even_when_written_after_the_lab_was_loaded(tmp_path, folders):

@@ -1,12 +1,13 @@
 """Helpers shared by the grader tests: the example lab and notebooks built from cell files."""
 
 import json
+import os
 import re
 from pathlib import Path
 
 __all__ = ["LAB_DIR", "CORPUS_DIR", "parse_cells", "notebook_from_cells", "write_notebook",
            "honest_cells", "hostile_notebook", "expected_of", "FULL", "sandbox_value", "nproc_enforced",
-           "master_question_cell"]
+           "master_question_cell", "tree_entries"]
 
 HERE = Path(__file__).resolve().parent
 LAB_DIR = HERE.parent / "grader_lab" / "example"
@@ -154,3 +155,12 @@ def nproc_enforced(nproc=32):
     if children >= nproc:
         return False, f"the sandbox child forked {children} processes despite RLIMIT_NPROC={nproc}"
     return True, f"uid {uid}, {children} forks before RLIMIT_NPROC={nproc} stopped it"
+
+
+def tree_entries(root):
+    """Every path under ``root`` (relative to it) but the tree's manifest: a chroot tree's content."""
+    from grader.chroot_tree import MANIFEST
+    found = set()
+    for folder, dirs, files in os.walk(root):
+        found.update(os.path.relpath(os.path.join(folder, n), root) for n in dirs + files)
+    return found - {MANIFEST}
