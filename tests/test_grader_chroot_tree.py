@@ -143,7 +143,8 @@ def test_the_grader_begins_the_batch_tree_and_the_server_keeps_and_completes_it(
 
 
 @pytest.mark.skipif("container" not in isolation.available_tiers(), reason="the container tier needs root")
-@pytest.mark.parametrize("killed", [False, True])
+# a stop without a kill is also what the shutdown test below sees: that case runs with the slow checks
+@pytest.mark.parametrize("killed", [pytest.param(False, marks=pytest.mark.slow), True])
 def test_a_batch_tree_is_removed_when_its_server_stops_or_is_killed(monkeypatch, killed):
     # a server killed while it builds or serves (a Ctrl-C, a test stopping it early) cannot
     # remove its tree itself: the tree lies in the server's folder, which close() removes
