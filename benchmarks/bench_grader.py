@@ -15,7 +15,8 @@ numbers are still reported.
 Usage::
 
     python benchmarks/bench_grader.py [--count 100] [--otter-count 100] [--jobs 2]
-    python benchmarks/bench_grader.py --labs [--copies 8] [--tiers full,container] [--lab 01_thermostat]
+    python benchmarks/bench_grader.py --labs [--copies 8] [--tiers full,container,container-kept]
+                                      [--lab 01_thermostat]
                                       [--otter-labs 01_thermostat] [--otter-copies 2]
 
 Writes ``benchmarks/results/grader.json`` and ``benchmarks/results/grader.md``.
@@ -23,7 +24,8 @@ Writes ``benchmarks/results/grader.json`` and ``benchmarks/results/grader.md``.
 ``--labs`` measures real lab notebooks instead: for each lab's own ``submissions/correct.ipynb``,
 one plain nbclient execution (the baseline an instructor would pick; timed after an untimed one
 that warms numba's disk cache), then ``--copies`` copies
-graded with ``--jobs`` under each isolation tier, in the same run, and for the labs of
+graded with ``--jobs`` under each isolation tier (``container-kept``: the container tier with
+its tree kept across batches in ``GRADER_TREE``, built once untimed), in the same run, and for the labs of
 ``--otter-labs`` ``otter run`` on the same notebook against an otter master holding the lab's
 own cases. Each batch runs in an interpreter of its own, as ``grader grade`` does (its wall
 time includes starting Python and importing the lab's modules). The fixed cost (loading the
@@ -364,13 +366,23 @@ def grade_tier(lab, subs, out, jobs, tier):
             "scores": sorted({r["score"] for r in report.results})}
 
 
-def in_fresh_process(what, lab, tier, subs="", out="", jobs=2):
+KEPT = "-kept"
+"""Suffix of a tier whose batches use a tree kept across batches (``container-kept``)."""
+
+
+def in_fresh_process(what, lab, tier, subs="", out="", jobs=2, work=None):
     """Run :func:`fixed_cost` (``what="fixed"``) or :func:`grade_tier` (``"batch"``) in a new
     interpreter, as ``grader grade`` runs; return its numbers with ``process_wall_s``, the wall
-    time from the interpreter's start to its exit."""
+    time from the interpreter's start to its exit. A tier ending in ``-kept`` runs with
+    ``GRADER_TREE`` set to a folder of ``work`` for the lab (as the Gradescope bundle's image
+    keeps one)."""
+    env = dict(os.environ, MPLBACKEND="Agg")
+    if tier.endswith(KEPT):
+        tier = tier[:-len(KEPT)]
+        env["GRADER_TREE"] = str(Path(work) / f"kept-tree-{Path(lab).name}")
     cmd = [sys.executable, __file__, "--measure", what, str(lab), tier, str(subs), str(out), str(jobs)]
     started = time.monotonic()
-    done = subprocess.run(cmd, capture_output=True, text=True, env=dict(os.environ, MPLBACKEND="Agg"))
+    done = subprocess.run(cmd, capture_output=True, text=True, env=env)
     wall = time.monotonic() - started
     if done.returncode != 0:
         raise RuntimeError(f"{what} of {lab} ({tier}) failed: {done.stderr.strip()[-500:]}")
@@ -400,8 +412,10 @@ def bench_lab(lab, copies, jobs, tiers, work, otter_copies):
     for i in range(copies):
         (subs / f"s{i}.ipynb").write_bytes(notebook.read_bytes())
     for tier in tiers:
-        fixed = in_fresh_process("fixed", lab, tier)
-        t = in_fresh_process("batch", lab, tier, subs, work / f"{lab.name}-{tier}", jobs)
+        if tier.endswith(KEPT):     # untimed: the tree is built once (the bundle's setup.sh)
+            in_fresh_process("fixed", lab, tier, work=work)
+        fixed = in_fresh_process("fixed", lab, tier, work=work)
+        t = in_fresh_process("batch", lab, tier, subs, work / f"{lab.name}-{tier}", jobs, work=work)
         t["wall_s"] = t.pop("process_wall_s")
         fixed["fixed_process_wall_s"] = fixed.pop("process_wall_s")
         fixed_cpu = fixed["load_lab_cpu_s"] + fixed["fork_server_cpu_s"]
@@ -519,7 +533,10 @@ def _labs_markdown(result, args, tiers):
              "fills numba's disk cache on a fresh checkout). Each batch runs in a fresh interpreter, as "
              "`grader grade` does. Fixed cost: loading the lab and starting the fork server, once per "
              "batch (measured one after the other in another fresh interpreter; the batch overlaps "
-             "them); per submission: the rest of the batch's CPU, divided by the number of copies.", "",
+             "them); per submission: the rest of the batch's CPU, divided by the number of copies. Tier "
+             "`container` builds its chroot tree for each batch; `container-kept` keeps it across batches "
+             "(`GRADER_TREE`, as the Gradescope bundle's image does), built once before the timed runs "
+             "and checked against its sources at every batch.", "",
              "| lab | plain wall [s] | plain CPU [s] | tier | batch wall [s] | wall ratio | target | batch CPU [s] "
              "| CPU ratio | fixed CPU [s] | per submission CPU [s] | per submission wall, median [s] | sandboxes |",
              "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
@@ -554,7 +571,7 @@ def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--labs", action="store_true", help="real lab notebooks against plain nbclient")
     parser.add_argument("--copies", type=int, default=8, help="copies per lab with --labs (default 8)")
-    parser.add_argument("--tiers", default="full,container", help="isolation tiers with --labs")
+    parser.add_argument("--tiers", default="full,container,container-kept", help="isolation tiers with --labs")
     parser.add_argument("--count", type=int, default=100)
     parser.add_argument("--otter-count", type=int, default=None, help="submissions for otter (default: all)")
     parser.add_argument("--jobs", type=int, default=2)

@@ -127,6 +127,7 @@ def prepare(root):
         The tree's description, or None when this machine does not need one.
     """
     from . import isolation
+    from .chroot_tree import RACY_NS, settled
     from .grade import start_server
     from .labs import load_lab
     if "container" not in isolation.available_tiers():
@@ -135,9 +136,15 @@ def prepare(root):
     loaded = load_lab(str(root / "source" / "lab"))
     before = os.environ.get("GRADER_TREE")
     os.environ["GRADER_TREE"] = str(root / TREE_FOLDER)      # read by the fork server it starts
+    hide = list(loaded.hide) + [str(Path(__file__).resolve().parent)]
     try:
         # the warm statements run too: numba's disk cache is written here, once, by setup.sh
-        start_server(loaded, "container", list(loaded.hide) + [str(Path(__file__).resolve().parent)]).close()
+        start_server(loaded, "container", hide).close()
+        if not settled(str(root / TREE_FOLDER)):
+            # packages installed just before: their folders' stamps are not trusted yet, and
+            # every submission's container would build the tree anew
+            time.sleep(RACY_NS / 1e9)
+            start_server(loaded, "container", hide).close()
     finally:
         if before is None:
             del os.environ["GRADER_TREE"]

@@ -15,6 +15,7 @@ The pure-Python standard library is not linked: the sandbox serves it from memor
 """
 
 import errno
+import fcntl
 import hashlib
 import importlib.util
 import json
@@ -24,14 +25,19 @@ import site
 import stat
 import sys
 import sysconfig
+import time
 
-__all__ = ["tree_sources", "build_tree", "batch_root", "WORK_FOLDER"]
+__all__ = ["tree_sources", "build_tree", "kept_tree", "batch_root", "WORK_FOLDER"]
 
 WORK_FOLDER = "/tmp"
 """Folder inside the tree that holds the sandboxes' working folders."""
 MANIFEST = ".grader-tree.json"
-FORMAT = 2
-"""How a tree is built (folder modes kept since 2): a tree of another format is built anew."""
+FORMAT = 3
+"""How a tree is built (folder modes kept since 2, sources stamped since 3): a tree of another
+format is built anew."""
+RACY_NS = 1_000_000_000
+"""A source changed this recently when it is stamped may change again unseen (file times
+advance by the clock's tick): its stamp never matches, and the tree is built anew next time."""
 EMPTY_DIRS = ("/proc", "/dev", "/home")
 LIBRARY_DIRS = ("/lib64", "/lib", "/usr/lib", "/usr/lib64", "/usr/local/lib")
 ETC_FILES = ("/etc/passwd", "/etc/group", "/etc/nsswitch.conf", "/etc/localtime", "/etc/ld.so.cache",
@@ -139,12 +145,43 @@ def _key(sources, hidden):
 
 
 def _link_file(src, dst):
+    """Link ``src`` at ``dst``; return True when it had to be copied (another file system)."""
     try:
         os.link(src, dst, follow_symlinks=False)
     except OSError as exc:
         if exc.errno != errno.EXDEV:
             raise
-        shutil.copy2(src, dst)    # another file system: copy (same mode)
+        shutil.copy2(src, dst)    # same mode
+        return True
+    return False
+
+
+def _stamp(path, st, linked=False):
+    """What must be unchanged for the tree's copy of ``path`` (of status ``st``) to be current.
+
+    A folder's inode, modification and change times move when an entry is added, removed,
+    renamed or replaced in it, or its mode changes. A linked file shares its inode with the
+    source, so a change made in place is the tree's too, and only its inode is stamped (each
+    link changes its change time): a source file that is not in a folder of sources
+    (``/etc/passwd``) is replaced by renaming a new inode there. A copy does not follow its
+    source: its times are stamped too.
+    """
+    if linked:
+        return [path, st.st_ino, None, None]
+    racy = max(st.st_mtime_ns, st.st_ctime_ns) >= time.time_ns() - RACY_NS
+    return [path, -1 if racy else st.st_ino, st.st_mtime_ns, st.st_ctime_ns]
+
+
+def _unchanged(stamps):
+    """True when every stamped source still has its stamp (:func:`_stamp`)."""
+    for path, ino, mtime, ctime in stamps:
+        try:
+            st = os.lstat(path)
+        except OSError:
+            return False
+        if st.st_ino != ino or mtime is not None and (st.st_mtime_ns, st.st_ctime_ns) != (mtime, ctime):
+            return False
+    return True
 
 
 def _add(src, root, hidden, counts):
@@ -153,11 +190,14 @@ def _add(src, root, hidden, counts):
         counts["hidden"] += 1
         return
     os.makedirs(os.path.dirname(root + src), mode=0o755, exist_ok=True)
-    _place(src, os.lstat(src).st_mode, root, hidden, counts)
+    st = os.lstat(src)
+    if not stat.S_ISDIR(st.st_mode):
+        counts["stamps"].append(_stamp(src, st, linked=True))    # a copy's own stamp follows
+    _place(src, st, root, hidden, counts)
 
 
-def _place(src, mode, root, hidden, counts):
-    """Recreate ``src``, of mode ``mode``, under ``root``, whose copy of its folder exists.
+def _place(src, st, root, hidden, counts):
+    """Recreate ``src``, of status ``st``, under ``root``, whose copy of its folder exists.
 
     One ``lstat`` per entry (the folder listing's) and one call that creates it: building
     the tree of a usual interpreter's packages and libraries (some 30,000 files) is a
@@ -165,6 +205,7 @@ def _place(src, mode, root, hidden, counts):
     the paths inside each folder on the way down, so most folders check none.
     """
     dst = root + src
+    mode = st.st_mode
     if stat.S_ISLNK(mode):
         try:
             os.symlink(os.readlink(src), dst)
@@ -173,7 +214,8 @@ def _place(src, mode, root, hidden, counts):
     elif stat.S_ISREG(mode):
         if mode & stat.S_IROTH and not mode & stat.S_IWOTH:
             try:
-                _link_file(src, dst)
+                if _link_file(src, dst):
+                    counts["stamps"].append(_stamp(src, st))
             except FileExistsError:
                 return
             counts["files"] += 1
@@ -187,6 +229,7 @@ def _place(src, mode, root, hidden, counts):
                 os.chmod(dst, (stat.S_IMODE(mode) | 0o700) & 0o755)
         except FileExistsError:
             pass
+        counts["stamps"].append(_stamp(src, st))      # before its listing: a later change shows
         hidden = [h for h in hidden if _under(h, (src,))]
         try:
             entries = list(os.scandir(src))
@@ -197,31 +240,36 @@ def _place(src, mode, root, hidden, counts):
                 counts["hidden"] += 1
                 continue
             try:
-                entry_mode = entry.stat(follow_symlinks=False).st_mode
+                entry_st = entry.stat(follow_symlinks=False)
             except FileNotFoundError:         # removed while the tree is built
                 continue
-            _place(entry.path, entry_mode, root, hidden, counts)
+            _place(entry.path, entry_st, root, hidden, counts)
 
 
-def build_tree(root, hidden, sources=None):
+def build_tree(root, hidden, sources=None, build=True):
     """Build (or reuse, or complete) the tree at ``root``; return its description.
 
     Parameters
     ----------
     root : str
         Folder to build in (created, mode 0755). A tree already there with the same
-        sources and hidden paths is reused; one with the same hidden paths whose sources
-        all lie in ``sources`` gets only what it lacks (a tree built while the fork server
-        preloaded, from :func:`tree_sources` given the server's path); any other is replaced.
+        sources and hidden paths is reused while its sources are unchanged (no folder of
+        them, no source file, no copied file has another inode, modification or change time
+        than when it was linked: :func:`_stamp`); one with the same hidden paths whose
+        unchanged sources all lie in ``sources`` gets only what it lacks (a tree built while
+        the fork server preloaded, from :func:`tree_sources` given the server's path); any
+        other is replaced.
     hidden : iterable of str
         Paths never linked (lab folder, grader package, outputs, submissions, forbidden
         sources).
     sources : list of str, optional
         What to link, as :func:`tree_sources` returns it; None: this process's sources.
+    build : bool
+        False: only reuse the tree there as it is, else return None.
 
     Returns
     -------
-    dict
+    dict or None
         ``root``, ``files`` (linked), ``sources``, ``hidden``; ``reused`` (the tree already
         there was kept) and ``added`` (the sources linked now).
     """
@@ -235,17 +283,22 @@ def build_tree(root, hidden, sources=None):
             old = json.load(fh)
     except (OSError, ValueError):
         old = {}
-    if old.get("key") == key:         # where it lies now: a kept tree may have been moved
+    # a tree whose sources changed since (a package installed, upgraded or removed) would
+    # serve the old files beside the new: it is built anew
+    current = old.get("format") == FORMAT and _unchanged(old.get("stamps", [[""] * 4]))
+    if old.get("key") == key and current:     # where it lies now: a kept tree may have been moved
         return dict(old, root=root, reused=True, added=[])
-    counts = {"files": 0, "hidden": 0}
-    kept = old.get("hidden") == hidden and old.get("format") == FORMAT and "sources" in old \
+    if not build:
+        return None
+    counts = {"files": 0, "hidden": 0, "stamps": []}
+    kept = current and old.get("hidden") == hidden and "sources" in old \
         and all(_under(s, sources) for s in old["sources"])
     if kept:
         # built with the same hidden paths from sources all kept: link the sources it lacks
         # (an existing entry is left as it is), so the tree is what a new build would be.
         # Its manifest goes first: a completion cut short leaves a tree the next build replaces
         os.unlink(manifest)
-        counts["files"] = old.get("files", 0)
+        counts["files"], counts["stamps"] = old.get("files", 0), old["stamps"]
         todo = [s for s in sources if not _under(s, old["sources"])]
     else:
         if os.path.isdir(root):
@@ -261,11 +314,80 @@ def build_tree(root, hidden, sources=None):
     os.makedirs(work, mode=0o711, exist_ok=True)
     os.chmod(work, 0o711)     # sandboxes may enter their own folder, never list the others
     info = {"key": key, "root": root, "files": counts["files"], "sources": sources, "hidden": hidden,
-            "format": FORMAT}
+            "format": FORMAT, "stamps": counts["stamps"]}
     # root's only from its creation: another batch's sandboxes may run in a kept tree
     with open(manifest, "w", opener=lambda path, flags: os.open(path, flags, 0o600)) as fh:
         json.dump(info, fh)
     return dict(info, reused=kept, added=todo)
+
+
+def settled(root):
+    """True when the tree at ``root`` will be reused while its sources stay as they are.
+
+    False when one of them had changed just before it was stamped (:data:`RACY_NS`), or
+    there is no tree.
+    """
+    try:
+        with open(os.path.join(root, MANIFEST)) as fh:
+            stamps = json.load(fh)["stamps"]
+    except (OSError, ValueError, KeyError):
+        return False
+    return all(ino != -1 for _, ino, _, _ in stamps)
+
+
+def _manifest_id(root):
+    try:
+        st = os.stat(os.path.join(root, MANIFEST))
+    except OSError:
+        return None
+    return st.st_ino, st.st_mtime_ns
+
+
+def kept_tree(root, hidden, spare):
+    """Use the tree kept at ``root`` (``GRADER_TREE``) for one batch; return its description.
+
+    Batches may run at once from one kept tree, and none may see it rebuilt under its
+    sandboxes: each holds a shared lock on ``root + ".lock"`` while it runs, and the tree
+    is built, completed or replaced only under an exclusive one. A batch that needs
+    another tree than the one in use (another lab's hidden paths, a package changed
+    meanwhile) builds a tree of its own at ``spare``.
+
+    Parameters
+    ----------
+    root : str
+        The kept tree's folder.
+    hidden : iterable of str
+        As :func:`build_tree`'s.
+    spare : str
+        Where to build this batch's own tree when the kept one is in use and not the one
+        it needs (its caller removes it).
+
+    Returns
+    -------
+    dict
+        :func:`build_tree`'s description, with ``lock`` (the descriptor holding the shared
+        lock: keep it open while the batch runs) and ``spare`` (True: built at ``spare``).
+    """
+    hidden = list(hidden)
+    flags = os.O_RDWR | os.O_CREAT | os.O_CLOEXEC | os.O_NOFOLLOW
+    lock = os.open(root.rstrip("/") + ".lock", flags, 0o600)
+    info = None
+    try:
+        fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except BlockingIOError:
+        fcntl.flock(lock, fcntl.LOCK_SH)     # waits while another batch builds it
+    else:
+        info = build_tree(root, hidden)
+        built = _manifest_id(root)
+        # not atomic: the exclusive lock goes before the shared one is held, and another
+        # batch may have replaced the tree in between
+        fcntl.flock(lock, fcntl.LOCK_SH)
+        if _manifest_id(root) != built:
+            info = None
+    info = info or build_tree(root, hidden, build=False)
+    if info is None:
+        return dict(build_tree(spare, hidden), lock=lock, spare=True)
+    return dict(info, lock=lock, spare=False)
 
 
 def main():

@@ -405,9 +405,9 @@ def prepare_server(config):
     Parameters
     ----------
     config : dict
-        The server's configuration (``tier``, ``hide``; ``tree`` to reuse a folder, else the
-        batch's tree in ``scratch``, the folder its grader removes; see
-        :func:`grader.chroot_tree.batch_root`).
+        The server's configuration (``tier``, ``hide``; ``tree`` to use a kept tree,
+        :func:`grader.chroot_tree.kept_tree`, else the batch's tree in ``scratch``, the
+        folder its grader removes; see :func:`grader.chroot_tree.batch_root`).
 
     Returns
     -------
@@ -420,11 +420,14 @@ def prepare_server(config):
         allow_list()              # computed once here, inherited by every sandbox
     if _SERVER["tier"] != "container":
         return None
-    root = config.get("tree")         # the parent's GRADER_TREE (see ForkServer)
-    if not root:
-        root = chroot_tree.batch_root(config["scratch"])     # maybe begun by the grader
-        _SERVER["temp"] = os.path.dirname(root)
-    info = chroot_tree.build_tree(root, config.get("hide", ()))
+    batch = chroot_tree.batch_root(config["scratch"])        # maybe begun by the grader
+    if config.get("tree"):            # the parent's GRADER_TREE (see ForkServer)
+        # its lock is held until the server exits (a sandbox closes its copy)
+        info = chroot_tree.kept_tree(config["tree"], config.get("hide", ()), spare=batch)
+    else:
+        info = chroot_tree.build_tree(batch, config.get("hide", ()))
+    if info["root"] == batch:
+        _SERVER["temp"] = os.path.dirname(batch)
     _SERVER["tree"] = info["root"]
     return info
 

@@ -1,11 +1,13 @@
 """The container tier's file tree (grader.chroot_tree), built from a small folder of known files."""
 
+import errno
 import glob
 import json
 import os
 import stat
 import subprocess
 import sys
+import time
 
 import pytest
 
@@ -33,6 +35,8 @@ def sources(tmp_path, monkeypatch):
     alone = tmp_path / "etc_file"
     alone.write_text("root:x:0:0\n")
     monkeypatch.setattr(chroot_tree, "tree_sources", lambda: [str(src / "pkg"), str(alone)])
+    # made just now: trusted at once, not a second later (test_a_source_changed_just_before)
+    monkeypatch.setattr(chroot_tree, "RACY_NS", 0)
     hidden = [str(src / "pkg" / "secret"), str(src / "pkg" / "answers.json")]
     return src, alone, hidden
 
@@ -91,6 +95,114 @@ def test_a_tree_of_fewer_sources_is_completed_to_what_a_new_build_holds_and_repl
     assert not again["reused"] and os.path.exists(root + str(src / "pkg" / "secret" / "key.txt"))
     last = chroot_tree.build_tree(root, hidden[1:], [str(alone)])
     assert not last["reused"] and not os.path.exists(root + str(src / "pkg"))
+
+
+def _replace(path, text):
+    """Write ``path`` anew as installers do: a new file renamed over the old (a new inode)."""
+    with open(f"{path}.new", "w") as fh:
+        fh.write(text)
+    os.chmod(f"{path}.new", 0o644)
+    os.replace(f"{path}.new", path)
+
+
+@pytest.mark.parametrize("change", ["file added", "file replaced", "folder removed", "folder closed",
+                                    "source file replaced"])
+def test_a_kept_tree_whose_sources_changed_is_built_anew_as_a_new_build(tmp_path, sources, change):
+    # a kept tree (GRADER_TREE) outlives pip installs and upgrades: serving the old files
+    # beside the new ones would be neither version
+    src, alone, hidden = sources
+    pkg = src / "pkg"
+    root = str(tmp_path / "tree")
+    chroot_tree.build_tree(root, hidden)
+    assert chroot_tree.build_tree(root, hidden)["reused"]
+    if change == "file added":
+        (pkg / "sub" / "new.py").write_text("new = 1\n")
+    elif change == "file replaced":
+        _replace(pkg / "a.py", "a = 2\n")
+    elif change == "folder removed":
+        os.unlink(pkg / "sub" / "b.py")
+        os.rmdir(pkg / "sub")
+    elif change == "folder closed":
+        os.chmod(pkg / "sub", 0o700)       # its files were readable to others through it
+    else:
+        _replace(alone, "root:x:0:0\nnew:x:1:1\n")
+    again = chroot_tree.build_tree(root, hidden)
+    fresh = str(tmp_path / "fresh")
+    chroot_tree.build_tree(fresh, hidden)
+    assert not again["reused"] and tree_entries(root) == tree_entries(fresh)
+    for path in (pkg / "a.py", alone):
+        assert os.stat(root + str(path)).st_ino == os.stat(path).st_ino
+    if change == "folder closed":
+        assert stat.S_IMODE(os.stat(root + str(pkg / "sub")).st_mode) == 0o700
+    assert chroot_tree.build_tree(root, hidden)["reused"]       # and kept from then on
+
+
+def test_a_kept_tree_follows_a_file_changed_in_place_and_a_copy_is_stamped_itself(tmp_path, sources, monkeypatch):
+    src, alone, hidden = sources
+    root = str(tmp_path / "tree")
+    chroot_tree.build_tree(root, hidden)
+    with open(src / "pkg" / "a.py", "a") as fh:        # the same inode: the tree's file too
+        fh.write("b = 1\n")
+    assert chroot_tree.build_tree(root, hidden)["reused"]
+    assert open(root + str(src / "pkg" / "a.py")).read() == "a = 1\nb = 1\n"
+    # another file system: files are copied, and a copy does not follow its source
+    def cross_device(*args, **kwargs):
+        raise OSError(errno.EXDEV, "Invalid cross-device link")
+    monkeypatch.setattr(chroot_tree.os, "link", cross_device)
+    copied = str(tmp_path / "copied")
+    chroot_tree.build_tree(copied, hidden)
+    assert chroot_tree.build_tree(copied, hidden)["reused"]
+    with open(src / "pkg" / "sub" / "b.py", "a") as fh:
+        fh.write("c = 3\n")
+    assert not chroot_tree.build_tree(copied, hidden)["reused"]
+    assert open(copied + str(src / "pkg" / "sub" / "b.py")).read() == "b = 2\nc = 3\n"
+
+
+def test_a_source_changed_just_before_the_tree_is_built_is_checked_again_next_time(tmp_path, sources, monkeypatch):
+    # file times advance by the clock's tick: a folder changed in the tick its stamp was
+    # taken in may change again without a new time, so such a stamp never matches
+    src, _, hidden = sources
+    monkeypatch.setattr(chroot_tree, "RACY_NS", 10 ** 9)
+    root = str(tmp_path / "tree")
+    chroot_tree.build_tree(root, hidden)                 # its sources were made just now
+    assert not chroot_tree.settled(root) and not chroot_tree.build_tree(root, hidden)["reused"]
+    now = time.time_ns()
+    monkeypatch.setattr(chroot_tree.time, "time_ns", lambda: now + 2 * 10 ** 9)   # two seconds on
+    chroot_tree.build_tree(root, hidden)
+    assert chroot_tree.settled(root) and chroot_tree.build_tree(root, hidden)["reused"]
+    assert not chroot_tree.settled(str(tmp_path / "none"))
+
+
+def test_a_kept_tree_in_use_is_never_rebuilt_under_its_batch(tmp_path, sources):
+    # two batches at once from one GRADER_TREE: a lab hiding other paths, or a package
+    # changed meanwhile, gets a tree of its own; the one in use stays as it is
+    src, _, hidden = sources
+    root, spare = str(tmp_path / "kept"), str(tmp_path / "spare")
+    first = chroot_tree.kept_tree(root, hidden, spare)
+    assert not first["spare"] and first["root"] == root
+    marker = os.path.join(root, "kept")
+    open(marker, "w").close()
+    try:
+        same = chroot_tree.kept_tree(root, hidden, spare)          # the same lab: shared
+        assert not same["spare"] and same["reused"] and same["root"] == root
+        os.close(same["lock"])
+        other = chroot_tree.kept_tree(root, hidden[:1], spare)     # answers.json shown
+        assert other["spare"] and other["root"] == spare
+        assert os.path.exists(spare + str(src / "pkg" / "answers.json"))
+        os.close(other["lock"])
+        (src / "pkg" / "sub" / "new.py").write_text("new = 1\n")
+        changed = chroot_tree.kept_tree(root, hidden, str(tmp_path / "spare2"))
+        assert changed["spare"] and os.path.exists(changed["root"] + str(src / "pkg" / "sub" / "new.py"))
+        os.close(changed["lock"])
+        assert os.path.exists(marker) and not os.path.exists(root + str(src / "pkg" / "sub" / "new.py"))
+    finally:
+        os.close(first["lock"])
+    # no batch left in it: the next one rebuilds the kept tree itself
+    alone = chroot_tree.kept_tree(root, hidden[:1], str(tmp_path / "spare3"))
+    os.close(alone["lock"])
+    assert not alone["spare"] and not os.path.exists(marker)
+    assert os.path.exists(root + str(src / "pkg" / "answers.json"))
+    assert stat.S_IMODE(os.stat(root + ".lock").st_mode) == 0o600
 
 
 def test_a_tree_built_by_the_file_run_on_its_own_is_the_one_built_here(tmp_path, sources):

@@ -19,8 +19,9 @@ from grader_support import tree_entries
 
 
 @pytest.fixture
-def folders(tmp_path):
+def folders(tmp_path, monkeypatch):
     """Two source folders: ``pkg`` (a module, a private folder) and ``extra`` (two modules)."""
+    monkeypatch.setattr(chroot_tree, "RACY_NS", 0)      # made just now, trusted at once
     pkg, extra = tmp_path / "src" / "pkg", tmp_path / "extra"
     (pkg / "private").mkdir(parents=True)
     (pkg / "a.py").write_text("a = 1\n")
