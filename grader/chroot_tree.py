@@ -255,7 +255,7 @@ def build_tree(root, hidden, sources=None, build=True):
         Folder to build in (created, mode 0755). A tree already there with the same
         sources and hidden paths is reused while its sources are unchanged (no folder of
         them, no source file, no copied file has another inode, modification or change time
-        than when it was linked: :func:`_stamp`); one with the same hidden paths whose
+        than when it was linked); one with the same hidden paths whose
         unchanged sources all lie in ``sources`` gets only what it lacks (a tree built while
         the fork server preloaded, from :func:`tree_sources` given the server's path); any
         other is replaced.
