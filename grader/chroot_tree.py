@@ -32,8 +32,8 @@ __all__ = ["tree_sources", "build_tree", "kept_tree", "batch_root", "WORK_FOLDER
 WORK_FOLDER = "/tmp"
 """Folder inside the tree that holds the sandboxes' working folders."""
 MANIFEST = ".grader-tree.json"
-FORMAT = 3
-"""How a tree is built (folder modes kept since 2, sources stamped since 3): a tree of another
+FORMAT = 4
+"""How a tree is built (folder modes kept since 2, sources stamped since 3, digested since 4): a tree of another
 format is built anew."""
 RACY_NS = 1_000_000_000
 """A source changed this recently when it is stamped may change again unseen (file times
@@ -193,16 +193,69 @@ def _add(src, root, hidden, counts):
     st = os.lstat(src)
     if not stat.S_ISDIR(st.st_mode):
         counts["stamps"].append(_stamp(src, st, linked=True))    # a copy's own stamp follows
-    _place(src, st, root, hidden, counts)
+    counts["digests"][src] = _digest(src, st, hidden, counts, lambda path, entry_st: _place(
+        path, entry_st, root, counts))
 
 
-def _place(src, st, root, hidden, counts):
+def _digest(src, st, hidden, counts, place=None):
+    """Digest of the path, mode and inode of ``src`` (of status ``st``) and all a tree takes under it.
+
+    What a build decides from (a file's mode: readable by others, not writable by them; a
+    folder's; which entries there are) without a folder time moving: a file's mode changed
+    in place (``chmod``) is the tree's link's too, and a new build would link it or leave it
+    out otherwise. Each entry is given to ``place`` as it is met, a folder before what it
+    holds: the build digests what it recreates, a check (no ``place``) walks the same way.
+
+    Parameters
+    ----------
+    src : str
+        A source, not hidden.
+    st : os.stat_result
+        Its ``lstat``.
+    hidden : list of str
+        Hidden paths; ``hidden`` is narrowed to the paths inside each folder on the way
+        down, so most folders check none.
+    counts : dict
+        Its ``hidden`` counts the entries left out.
+    place : callable, optional
+        Called with each entry's path and status.
+
+    Returns
+    -------
+    str
+        Hexadecimal SHA-256.
+    """
+    digest = hashlib.sha256()
+    todo = [(src, st, hidden)]
+    while todo:
+        path, st, hidden = todo.pop()
+        digest.update(f"{path}\0{st.st_mode}\0{st.st_ino}\n".encode(errors="surrogateescape"))
+        if place:
+            place(path, st)          # a folder's stamp before its listing: a later change shows
+        if not stat.S_ISDIR(st.st_mode):
+            continue
+        hidden = [h for h in hidden if _under(h, (path,))]
+        try:
+            entries = sorted(os.scandir(path), key=lambda entry: entry.name, reverse=True)
+        except OSError:
+            continue
+        for entry in entries:
+            if hidden and _under(entry.path, hidden):
+                counts["hidden"] += 1
+                continue
+            try:
+                todo.append((entry.path, entry.stat(follow_symlinks=False), hidden))
+            except FileNotFoundError:         # removed while the tree is built
+                continue
+    return digest.hexdigest()
+
+
+def _place(src, st, root, counts):
     """Recreate ``src``, of status ``st``, under ``root``, whose copy of its folder exists.
 
     One ``lstat`` per entry (the folder listing's) and one call that creates it: building
     the tree of a usual interpreter's packages and libraries (some 30,000 files) is a
-    batch's fixed cost, paid before the first sandbox starts. ``hidden`` is narrowed to
-    the paths inside each folder on the way down, so most folders check none.
+    batch's fixed cost, paid before the first sandbox starts.
     """
     dst = root + src
     mode = st.st_mode
@@ -229,24 +282,29 @@ def _place(src, st, root, hidden, counts):
                 os.chmod(dst, (stat.S_IMODE(mode) | 0o700) & 0o755)
         except FileExistsError:
             pass
-        counts["stamps"].append(_stamp(src, st))      # before its listing: a later change shows
-        hidden = [h for h in hidden if _under(h, (src,))]
-        try:
-            entries = list(os.scandir(src))
-        except OSError:
-            return
-        for entry in entries:
-            if hidden and _under(entry.path, hidden):
-                counts["hidden"] += 1
-                continue
-            try:
-                entry_st = entry.stat(follow_symlinks=False)
-            except FileNotFoundError:         # removed while the tree is built
-                continue
-            _place(entry.path, entry_st, root, hidden, counts)
+        counts["stamps"].append(_stamp(src, st))
 
 
-def build_tree(root, hidden, sources=None, build=True):
+def _current(old, walk):
+    """True when the tree of manifest ``old`` is still what its build made of its sources.
+
+    Its stamps (:func:`_stamp`) and, when ``walk``, each source's digest (:func:`_digest`)
+    are unchanged; a manifest lacking them, or malformed, describes no tree to keep.
+    """
+    try:
+        if old["format"] != FORMAT or not _unchanged(old["stamps"]):
+            return False
+        for src in old["sources"] if walk else ():
+            if _under(src, old["hidden"]):
+                continue
+            if _digest(src, os.lstat(src), old["hidden"], {"hidden": 0}) != old["digests"][src]:
+                return False
+    except (OSError, KeyError, TypeError, ValueError, AttributeError):
+        return False
+    return True
+
+
+def build_tree(root, hidden, sources=None, build=True, fresh=False):
     """Build (or reuse, or complete) the tree at ``root``; return its description.
 
     Parameters
@@ -255,7 +313,7 @@ def build_tree(root, hidden, sources=None, build=True):
         Folder to build in (created, mode 0755). A tree already there with the same
         sources and hidden paths is reused while its sources are unchanged (no folder of
         them, no source file, no copied file has another inode, modification or change time
-        than when it was linked); one with the same hidden paths whose
+        than when it was linked, no entry another mode or inode); one with the same hidden paths whose
         unchanged sources all lie in ``sources`` gets only what it lacks (a tree built while
         the fork server preloaded, from :func:`tree_sources` given the server's path); any
         other is replaced.
@@ -266,6 +324,10 @@ def build_tree(root, hidden, sources=None, build=True):
         What to link, as :func:`tree_sources` returns it; None: this process's sources.
     build : bool
         False: only reuse the tree there as it is, else return None.
+    fresh : bool
+        True: a tree there was begun for the same batch, moments ago (the batch tree the
+        grader begins): its sources' files are not walked again to see their modes
+        unchanged, only its stamps are checked.
 
     Returns
     -------
@@ -283,14 +345,16 @@ def build_tree(root, hidden, sources=None, build=True):
             old = json.load(fh)
     except (OSError, ValueError):
         old = {}
+    old = old if isinstance(old, dict) else {}
     # a tree whose sources changed since (a package installed, upgraded or removed) would
     # serve the old files beside the new: it is built anew
-    current = old.get("format") == FORMAT and _unchanged(old.get("stamps", [[""] * 4]))
+    # (walking the sources costs a fraction of a build: only for a tree that could be kept)
+    current = (old.get("key") == key or old.get("hidden") == hidden) and _current(old, not fresh)
     if old.get("key") == key and current:     # where it lies now: a kept tree may have been moved
         return dict(old, root=root, reused=True, added=[])
     if not build:
         return None
-    counts = {"files": 0, "hidden": 0, "stamps": []}
+    counts = {"files": 0, "hidden": 0, "stamps": [], "digests": {}}
     kept = current and old.get("hidden") == hidden and "sources" in old \
         and all(_under(s, sources) for s in old["sources"])
     if kept:
@@ -298,7 +362,7 @@ def build_tree(root, hidden, sources=None, build=True):
         # (an existing entry is left as it is), so the tree is what a new build would be.
         # Its manifest goes first: a completion cut short leaves a tree the next build replaces
         os.unlink(manifest)
-        counts["files"], counts["stamps"] = old.get("files", 0), old["stamps"]
+        counts["files"], counts["stamps"], counts["digests"] = old["files"], old["stamps"], old["digests"]
         todo = [s for s in sources if not _under(s, old["sources"])]
     else:
         if os.path.isdir(root):
@@ -314,7 +378,7 @@ def build_tree(root, hidden, sources=None, build=True):
     os.makedirs(work, mode=0o711, exist_ok=True)
     os.chmod(work, 0o711)     # sandboxes may enter their own folder, never list the others
     info = {"key": key, "root": root, "files": counts["files"], "sources": sources, "hidden": hidden,
-            "format": FORMAT, "stamps": counts["stamps"]}
+            "format": FORMAT, "stamps": counts["stamps"], "digests": counts["digests"]}
     # root's only from its creation: another batch's sandboxes may run in a kept tree
     with open(manifest, "w", opener=lambda path, flags: os.open(path, flags, 0o600)) as fh:
         json.dump(info, fh)

@@ -425,7 +425,7 @@ def prepare_server(config):
         # its lock is held until the server exits (a sandbox closes its copy)
         info = chroot_tree.kept_tree(config["tree"], config.get("hide", ()), spare=batch)
     else:
-        info = chroot_tree.build_tree(batch, config.get("hide", ()))
+        info = chroot_tree.build_tree(batch, config.get("hide", ()), fresh=True)
     if info["root"] == batch:
         _SERVER["temp"] = os.path.dirname(batch)
     _SERVER["tree"] = info["root"]

@@ -163,3 +163,22 @@ def test_a_reused_tree_is_the_one_asked_for_not_the_one_its_manifest_names(tmp_p
     os.rename(first, moved)
     info = chroot_tree.build_tree(moved, [], [str(pkg)])
     assert info["reused"] and info["root"] == moved
+
+
+@pytest.mark.parametrize("mode, served", [(0o666, False), (0o644, True)])
+def test_a_file_whose_mode_changed_after_the_build_is_served_as_a_new_build_would(tmp_path, folders, mode, served):
+    # a chmod moves no folder time and the link shares the file's inode: a kept tree
+    # (GRADER_TREE) would go on serving a file made writable by others (the student would
+    # write the host's module) and lack one made readable
+    pkg, _ = folders
+    target = pkg / "a.py"
+    os.chmod(target, 0o600 if served else 0o644)       # what the tree is built from
+    root = str(tmp_path / "tree")
+    chroot_tree.build_tree(root, [], [str(pkg)])
+    os.chmod(target, mode)
+    again = chroot_tree.build_tree(root, [], [str(pkg)])
+    fresh = str(tmp_path / "fresh")
+    chroot_tree.build_tree(fresh, [], [str(pkg)])
+    assert not again["reused"] and tree_entries(root) == tree_entries(fresh)
+    assert os.path.exists(root + str(target)) == served
+    assert chroot_tree.build_tree(root, [], [str(pkg)])["reused"]
