@@ -378,7 +378,8 @@ def build_tree(root, hidden, sources=None, build=True, fresh=False):
     os.makedirs(work, mode=0o711, exist_ok=True)
     os.chmod(work, 0o711)     # sandboxes may enter their own folder, never list the others
     info = {"key": key, "root": root, "files": counts["files"], "sources": sources, "hidden": hidden,
-            "format": FORMAT, "stamps": counts["stamps"], "digests": counts["digests"]}
+            "format": FORMAT, "stamps": counts["stamps"], "digests": counts["digests"],
+            "build": os.urandom(16).hex()}
     # root's only from its creation: another batch's sandboxes may run in a kept tree
     with open(manifest, "w", opener=lambda path, flags: os.open(path, flags, 0o600)) as fh:
         json.dump(info, fh)
@@ -399,12 +400,17 @@ def settled(root):
     return all(ino != -1 for _, ino, _, _ in stamps)
 
 
-def _manifest_id(root):
+def _build_id(root):
+    """The random name the build of the tree at ``root`` gave it, or None.
+
+    Not its manifest's inode and modification time: a tree replaced at once may have both
+    (an inode just freed is reused, a coarse clock's tick lasts milliseconds).
+    """
     try:
-        st = os.stat(os.path.join(root, MANIFEST))
-    except OSError:
+        with open(os.path.join(root, MANIFEST)) as fh:
+            return json.load(fh).get("build")
+    except (OSError, ValueError, AttributeError):
         return None
-    return st.st_ino, st.st_mtime_ns
 
 
 def kept_tree(root, hidden, spare):
@@ -442,11 +448,11 @@ def kept_tree(root, hidden, spare):
         fcntl.flock(lock, fcntl.LOCK_SH)     # waits while another batch builds it
     else:
         info = build_tree(root, hidden)
-        built = _manifest_id(root)
+        built = info.get("build")
         # not atomic: the exclusive lock goes before the shared one is held, and another
         # batch may have replaced the tree in between
         fcntl.flock(lock, fcntl.LOCK_SH)
-        if _manifest_id(root) != built:
+        if _build_id(root) != built:
             info = None
     info = info or build_tree(root, hidden, build=False)
     if info is None:

@@ -291,3 +291,27 @@ def test_after_shutdown_the_server_removes_its_tree_itself_and_forks_no_more(mon
     finally:
         server.close()
     assert not os.path.exists(server._confdir)
+
+
+def test_a_kept_tree_replaced_between_its_build_and_its_shared_lock_is_not_used(tmp_path, sources, monkeypatch):
+    # the exclusive lock goes before the shared one is held: another batch may replace the
+    # tree in between. Its manifest may then have the same inode (the one just freed) and,
+    # on a clock of coarse ticks, the same modification time: that batch's tree must not
+    # be taken for this one's, which hides answers.json (a file system that gives the new
+    # manifest another inode shows nothing here)
+    src, _, hidden = sources
+    root = str(tmp_path / "kept")
+    manifest = os.path.join(root, chroot_tree.MANIFEST)
+    flock = chroot_tree.fcntl.flock
+
+    def other_batch_in_between(fd, op):
+        if op == chroot_tree.fcntl.LOCK_SH:
+            before = os.stat(manifest)
+            chroot_tree.build_tree(root, hidden[:1])           # another lab: answers.json shown
+            os.utime(manifest, ns=(before.st_atime_ns, before.st_mtime_ns))    # a coarse tick
+        flock(fd, op)
+
+    monkeypatch.setattr(chroot_tree.fcntl, "flock", other_batch_in_between)
+    got = chroot_tree.kept_tree(root, hidden, str(tmp_path / "spare"))
+    os.close(got["lock"])
+    assert not os.path.exists(got["root"] + str(src / "pkg" / "answers.json"))
