@@ -285,19 +285,45 @@ def _place(src, st, root, counts):
         counts["stamps"].append(_stamp(src, st))
 
 
+def _manifest(root):
+    """The manifest of the tree at ``root``, or an empty dict when there is none to trust.
+
+    Only this user may have written the tree's folder and its manifest: a folder another
+    user made beforehand, or one others may write, holds what they put there.
+    """
+    path = os.path.join(root, MANIFEST)
+    for written in (root, path):
+        try:
+            st = os.lstat(written)
+        except OSError:
+            return {}
+        if st.st_uid != os.geteuid() or st.st_mode & 0o022 or stat.S_ISLNK(st.st_mode):
+            return {}
+    try:
+        with open(path) as fh:
+            old = json.load(fh)
+    except (OSError, ValueError):
+        return {}
+    return old if isinstance(old, dict) else {}
+
+
 def _current(old, walk):
     """True when the tree of manifest ``old`` is still what its build made of its sources.
 
-    Its stamps (:func:`_stamp`) and, when ``walk``, each source's digest (:func:`_digest`)
-    are unchanged; a manifest lacking them, or malformed, describes no tree to keep.
+    Its stamps (:func:`_stamp`, one at least of each source) and, when ``walk``, each
+    source's digest (:func:`_digest`) are unchanged; a manifest lacking them, or malformed,
+    describes no tree to keep.
     """
     try:
+        stamped = {stamp[0] for stamp in old["stamps"]}
         if old["format"] != FORMAT or not _unchanged(old["stamps"]):
             return False
-        for src in old["sources"] if walk else ():
+        for src in old["sources"]:
             if _under(src, old["hidden"]):
                 continue
-            if _digest(src, os.lstat(src), old["hidden"], {"hidden": 0}) != old["digests"][src]:
+            if src not in stamped:
+                return False
+            if walk and _digest(src, os.lstat(src), old["hidden"], {"hidden": 0}) != old["digests"][src]:
                 return False
     except (OSError, KeyError, TypeError, ValueError, AttributeError):
         return False
@@ -340,12 +366,7 @@ def build_tree(root, hidden, sources=None, build=True, fresh=False):
     sources = tree_sources() if sources is None else sources
     key = _key(sources, hidden)
     manifest = os.path.join(root, MANIFEST)
-    try:
-        with open(manifest) as fh:
-            old = json.load(fh)
-    except (OSError, ValueError):
-        old = {}
-    old = old if isinstance(old, dict) else {}
+    old = _manifest(root)
     # a tree whose sources changed since (a package installed, upgraded or removed) would
     # serve the old files beside the new: it is built anew
     # (walking the sources costs a fraction of a build: only for a tree that could be kept)
@@ -400,19 +421,6 @@ def settled(root):
     return all(ino != -1 for _, ino, _, _ in stamps)
 
 
-def _build_id(root):
-    """The random name the build of the tree at ``root`` gave it, or None.
-
-    Not its manifest's inode and modification time: a tree replaced at once may have both
-    (an inode just freed is reused, a coarse clock's tick lasts milliseconds).
-    """
-    try:
-        with open(os.path.join(root, MANIFEST)) as fh:
-            return json.load(fh).get("build")
-    except (OSError, ValueError, AttributeError):
-        return None
-
-
 def kept_tree(root, hidden, spare):
     """Use the tree kept at ``root`` (``GRADER_TREE``) for one batch; return its description.
 
@@ -450,9 +458,10 @@ def kept_tree(root, hidden, spare):
         info = build_tree(root, hidden)
         built = info.get("build")
         # not atomic: the exclusive lock goes before the shared one is held, and another
-        # batch may have replaced the tree in between
+        # batch may have replaced the tree in between (its manifest may have the inode just
+        # freed, and the same time on a clock of coarse ticks: the build's random name tells)
         fcntl.flock(lock, fcntl.LOCK_SH)
-        if _build_id(root) != built:
+        if _manifest(root).get("build") != built:
             info = None
     info = info or build_tree(root, hidden, build=False)
     if info is None:

@@ -7,6 +7,7 @@ folder, which is the tree's definition.
 
 import errno
 import importlib.util
+import json
 import os
 import stat
 import sys
@@ -181,4 +182,46 @@ def test_a_file_whose_mode_changed_after_the_build_is_served_as_a_new_build_woul
     chroot_tree.build_tree(fresh, [], [str(pkg)])
     assert not again["reused"] and tree_entries(root) == tree_entries(fresh)
     assert os.path.exists(root + str(target)) == served
+    assert chroot_tree.build_tree(root, [], [str(pkg)])["reused"]
+
+
+def _edit_manifest(root, change):
+    """Rewrite the manifest of the tree at ``root`` with ``change`` applied to its JSON."""
+    path = os.path.join(root, chroot_tree.MANIFEST)
+    with open(path) as fh:
+        manifest = json.load(fh)
+    with open(path, "w") as fh:
+        json.dump(change(manifest), fh)
+
+
+@pytest.mark.parametrize("edit", ["no stamps", "a stamp cut short", "no digests", "not an object",
+                                  "folder another user's", "folder writable by others",
+                                  "manifest writable by others"])
+def test_a_tree_whose_manifest_or_folder_cannot_be_trusted_is_built_anew(tmp_path, folders, edit):
+    # a kept tree is reused on its manifest's word: one another user could write (a folder
+    # made beforehand by the instructor's account) or that describes nothing is no tree of ours
+    pkg, extra = folders
+    root = str(tmp_path / "tree")
+    chroot_tree.build_tree(root, [], [str(pkg)])
+    planted = os.path.join(root + str(pkg), "planted.py")     # what that other user could add
+    open(planted, "w").close()
+    manifest = os.path.join(root, chroot_tree.MANIFEST)
+    if edit == "no stamps":
+        _edit_manifest(root, lambda m: dict(m, stamps=[]))
+    elif edit == "a stamp cut short":
+        _edit_manifest(root, lambda m: dict(m, stamps=m["stamps"] + [["x"]]))
+    elif edit == "no digests":
+        _edit_manifest(root, lambda m: {k: v for k, v in m.items() if k != "digests"})
+    elif edit == "not an object":
+        _edit_manifest(root, lambda m: [m])
+    elif edit == "folder another user's":
+        os.chown(root, 12345, 12345)
+    elif edit == "folder writable by others":
+        os.chmod(root, 0o777)
+    else:
+        os.chmod(manifest, 0o666)
+    again = chroot_tree.build_tree(root, [], [str(pkg)])
+    assert not again["reused"] and not os.path.exists(planted)
+    st = os.lstat(root)
+    assert (st.st_uid, stat.S_IMODE(st.st_mode)) == (os.geteuid(), 0o755)
     assert chroot_tree.build_tree(root, [], [str(pkg)])["reused"]
