@@ -445,10 +445,27 @@ def kept_tree(root, hidden, spare):
     dict
         :func:`build_tree`'s description, with ``lock`` (the descriptor holding the shared
         lock: keep it open while the batch runs) and ``spare`` (True: built at ``spare``).
+
+    Raises
+    ------
+    ValueError
+        When ``root + ".lock"`` is a symbolic link, or a file another user owns or may open.
     """
     hidden = list(hidden)
     flags = os.O_RDWR | os.O_CREAT | os.O_CLOEXEC | os.O_NOFOLLOW
-    lock = os.open(root.rstrip("/") + ".lock", flags, 0o600)
+    path = root.rstrip("/") + ".lock"
+    try:
+        lock = os.open(path, flags, 0o600)
+    except OSError as exc:
+        if exc.errno != errno.ELOOP:
+            raise
+        raise ValueError(f"root: its lock {path} is a symbolic link") from None
+    st = os.fstat(lock)
+    # whoever may open the lock may flock it: exclusively, no batch would run; shared,
+    # every one would build a tree of its own
+    if st.st_uid != os.geteuid() or st.st_mode & 0o077 or not stat.S_ISREG(st.st_mode):
+        os.close(lock)
+        raise ValueError(f"root: its lock {path} is not a file only this user may open")
     info = None
     try:
         fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)

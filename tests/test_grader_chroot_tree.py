@@ -315,3 +315,23 @@ def test_a_kept_tree_replaced_between_its_build_and_its_shared_lock_is_not_used(
     got = chroot_tree.kept_tree(root, hidden, str(tmp_path / "spare"))
     os.close(got["lock"])
     assert not os.path.exists(got["root"] + str(src / "pkg" / "answers.json"))
+
+
+@pytest.mark.parametrize("lock", ["a symbolic link", "another user's", "readable by others"])
+def test_a_lock_another_user_could_hold_is_refused(tmp_path, sources, lock):
+    # anyone who can open DIR.lock can flock it (read access is enough): holding it
+    # exclusively stops every batch, shared makes each build a tree of its own
+    _, _, hidden = sources
+    root = str(tmp_path / "kept")
+    path = root + ".lock"
+    if lock == "a symbolic link":
+        os.symlink(str(tmp_path / "elsewhere"), path)
+    else:
+        with open(path, "w"):
+            pass
+        os.chmod(path, 0o600 if lock == "another user's" else 0o644)
+        if lock == "another user's":
+            os.chown(path, 12345, 12345)
+    with pytest.raises(ValueError, match="root"):
+        chroot_tree.kept_tree(root, hidden, str(tmp_path / "spare"))
+    assert not os.path.exists(root) and not os.path.exists(tmp_path / "elsewhere")
