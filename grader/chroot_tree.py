@@ -473,6 +473,13 @@ def kept_tree(root, hidden, spare):
         fcntl.flock(lock, fcntl.LOCK_SH)     # waits while another batch builds it
     else:
         info = build_tree(root, hidden)
+        # no batch runs in it: a sandbox's working folder (its student's, where the build
+        # made all else this user's: sources may lie in /tmp) still there was left by a
+        # supervisor killed before it removed it, with that student's files
+        with os.scandir(root + WORK_FOLDER) as entries:
+            for left in entries:
+                if left.stat(follow_symlinks=False).st_uid != os.geteuid():
+                    shutil.rmtree(left.path)
         built = info.get("build")
         # not atomic: the exclusive lock goes before the shared one is held, and another
         # batch may have replaced the tree in between (its manifest may have the inode just

@@ -335,3 +335,24 @@ def test_a_lock_another_user_could_hold_is_refused(tmp_path, sources, lock):
     with pytest.raises(ValueError, match="root"):
         chroot_tree.kept_tree(root, hidden, str(tmp_path / "spare"))
     assert not os.path.exists(root) and not os.path.exists(tmp_path / "elsewhere")
+
+
+def test_a_kept_tree_holds_no_working_folder_a_batch_left(tmp_path, sources):
+    # a supervisor killed before it removes its sandbox's folder (the grader stopped, the
+    # machine out of memory) leaves a student's files: a batch tree goes with its batch, a
+    # kept one must not hand them to the next
+    _, _, hidden = sources
+    root = str(tmp_path / "kept")
+    os.close(chroot_tree.kept_tree(root, hidden, str(tmp_path / "spare"))["lock"])
+    left = root + chroot_tree.WORK_FOLDER + "/w4242"
+    os.makedirs(left + "/deep")
+    with open(left + "/deep/answers.txt", "w") as fh:
+        fh.write("a student's work\n")
+    for path in (left, left + "/deep", left + "/deep/answers.txt"):
+        os.chown(path, isolation.UID_BASE + 4242, isolation.UID_BASE + 4242)   # as its sandbox's
+    again = chroot_tree.kept_tree(root, hidden, str(tmp_path / "spare"))
+    os.close(again["lock"])
+    fresh = str(tmp_path / "fresh")
+    chroot_tree.build_tree(fresh, hidden)
+    assert again["reused"] and not again["spare"]
+    assert tree_entries(root) == tree_entries(fresh)
