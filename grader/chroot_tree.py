@@ -454,6 +454,7 @@ def kept_tree(root, hidden, spare):
     hidden = list(hidden)
     flags = os.O_RDWR | os.O_CREAT | os.O_CLOEXEC | os.O_NOFOLLOW
     path = root.rstrip("/") + ".lock"
+    os.makedirs(os.path.dirname(path), mode=0o755, exist_ok=True)    # as build_tree makes root's
     try:
         lock = os.open(path, flags, 0o600)
     except OSError as exc:

@@ -356,3 +356,13 @@ def test_a_kept_tree_holds_no_working_folder_a_batch_left(tmp_path, sources):
     chroot_tree.build_tree(fresh, hidden)
     assert again["reused"] and not again["spare"]
     assert tree_entries(root) == tree_entries(fresh)
+
+
+def test_a_kept_tree_in_a_folder_not_made_yet_is_built_there(tmp_path, sources):
+    # the guide's GRADER_TREE=/var/cache/ecool-grader/tree: no folder of the machine yet,
+    # and the lock beside the tree is opened before the tree is built
+    _, _, hidden = sources
+    root = str(tmp_path / "cache" / "ecool-grader" / "tree")
+    got = chroot_tree.kept_tree(root, hidden, str(tmp_path / "spare"))
+    os.close(got["lock"])
+    assert got["root"] == root and not got["spare"] and os.path.isdir(root + chroot_tree.WORK_FOLDER)
