@@ -33,8 +33,8 @@ WORK_FOLDER = "/tmp"
 """Folder inside the tree that holds the sandboxes' working folders."""
 MANIFEST = ".grader-tree.json"
 FORMAT = 4
-"""How a tree is built (folder modes kept since 2, sources stamped since 3, digested since 4): a tree of another
-format is built anew."""
+"""How a tree is built (folder modes kept since 2, sources stamped since 3, digested since 4):
+a tree of another format is built anew."""
 RACY_NS = 1_000_000_000
 """A source changed this recently when it is stamped may change again unseen (file times
 advance by the clock's tick): its stamp never matches, and the tree is built anew next time."""
@@ -198,7 +198,7 @@ def _add(src, root, hidden, counts):
 
 
 def _digest(src, st, hidden, counts, place=None):
-    """Digest of the path, mode and inode of ``src`` (of status ``st``) and all a tree takes under it.
+    """Digest of the path, mode and inode of ``src`` (``st``) and of all a tree takes under it.
 
     What a build decides from (a file's mode: readable by others, not writable by them; a
     folder's; which entries there are) without a folder time moving: a file's mode changed
@@ -339,10 +339,10 @@ def build_tree(root, hidden, sources=None, build=True, fresh=False):
         Folder to build in (created, mode 0755). A tree already there with the same
         sources and hidden paths is reused while its sources are unchanged (no folder of
         them, no source file, no copied file has another inode, modification or change time
-        than when it was linked, no entry another mode or inode); one with the same hidden paths whose
-        unchanged sources all lie in ``sources`` gets only what it lacks (a tree built while
-        the fork server preloaded, from :func:`tree_sources` given the server's path); any
-        other is replaced.
+        than when it was linked, no entry another mode or inode); one with the same hidden
+        paths whose unchanged sources all lie in ``sources`` gets only what it lacks (a
+        tree built while the fork server preloaded, from :func:`tree_sources` given the
+        server's path); any other is replaced.
     hidden : iterable of str
         Paths never linked (lab folder, grader package, outputs, submissions, forbidden
         sources).
@@ -383,7 +383,7 @@ def build_tree(root, hidden, sources=None, build=True, fresh=False):
         # (an existing entry is left as it is), so the tree is what a new build would be.
         # Its manifest goes first: a completion cut short leaves a tree the next build replaces
         os.unlink(manifest)
-        counts["files"], counts["stamps"], counts["digests"] = old["files"], old["stamps"], old["digests"]
+        counts.update(files=old["files"], stamps=old["stamps"], digests=old["digests"])
         todo = [s for s in sources if not _under(s, old["sources"])]
     else:
         if os.path.isdir(root):
