@@ -14,6 +14,7 @@ The pure-Python standard library is not linked: the sandbox serves it from memor
 (:func:`grader.worker.cache_stdlib`); its compiled modules (``lib-dynload``) are.
 """
 
+import array
 import errno
 import fcntl
 import hashlib
@@ -27,7 +28,7 @@ import sys
 import sysconfig
 import time
 
-__all__ = ["tree_sources", "build_tree", "kept_tree", "batch_root", "WORK_FOLDER"]
+__all__ = ["tree_sources", "build_tree", "kept_tree", "open_lock", "batch_root", "WORK_FOLDER"]
 
 WORK_FOLDER = "/tmp"
 """Folder inside the tree that holds the sandboxes' working folders."""
@@ -198,13 +199,15 @@ def _add(src, root, hidden, counts):
 
 
 def _digest(src, st, hidden, counts, place=None):
-    """Digest of the path, mode and inode of ``src`` (``st``) and of all a tree takes under it.
+    """Digest of the inode and mode of ``src`` (``st``) and of all a tree takes under it.
 
     What a build decides from (a file's mode: readable by others, not writable by them; a
-    folder's; which entries there are) without a folder time moving: a file's mode changed
-    in place (``chmod``) is the tree's link's too, and a new build would link it or leave it
-    out otherwise. Each entry is given to ``place`` as it is met, a folder before what it
-    holds: the build digests what it recreates, a check (no ``place``) walks the same way.
+    folder's) without a folder time moving: a file's mode changed in place (``chmod``) is
+    the tree's link's too, and a new build would link it or leave it out otherwise. Which
+    entries there are, and their names, are the folders' stamps' (:func:`_stamp`). Each
+    entry is given to ``place`` as it is met, a folder before what it holds: the build
+    digests what it recreates, a check (no ``place``) walks the same way, in the order the
+    folders list their entries (another order, were it to happen, only rebuilds the tree).
 
     Parameters
     ----------
@@ -225,18 +228,17 @@ def _digest(src, st, hidden, counts, place=None):
     str
         Hexadecimal SHA-256.
     """
-    digest = hashlib.sha256()
-    todo = [(src, st, hidden)]
-    while todo:
-        path, st, hidden = todo.pop()
-        digest.update(f"{path}\0{st.st_mode}\0{st.st_ino}\n".encode(errors="surrogateescape"))
-        if place:
-            place(path, st)          # a folder's stamp before its listing: a later change shows
-        if not stat.S_ISDIR(st.st_mode):
-            continue
+    # two numbers an entry, hashed once: a walk of some 35,000 entries is mostly their lstat
+    values = [st.st_ino, st.st_mode]
+    if place:
+        place(src, st)
+    folders = [(src, hidden)] if stat.S_ISDIR(st.st_mode) else []
+    while folders:
+        path, hidden = folders.pop()
         hidden = [h for h in hidden if _under(h, (path,))]
         try:
-            entries = sorted(os.scandir(path), key=lambda entry: entry.name, reverse=True)
+            with os.scandir(path) as listing:
+                entries = list(listing)
         except OSError:
             continue
         for entry in entries:
@@ -244,10 +246,15 @@ def _digest(src, st, hidden, counts, place=None):
                 counts["hidden"] += 1
                 continue
             try:
-                todo.append((entry.path, entry.stat(follow_symlinks=False), hidden))
+                entry_st = entry.stat(follow_symlinks=False)
             except FileNotFoundError:         # removed while the tree is built
                 continue
-    return digest.hexdigest()
+            values += (entry_st.st_ino, entry_st.st_mode)
+            if place:
+                place(entry.path, entry_st)   # a folder's stamp before its listing: a later change shows
+            if stat.S_ISDIR(entry_st.st_mode):
+                folders.append((entry.path, hidden))
+    return hashlib.sha256(array.array("Q", values).tobytes()).hexdigest()
 
 
 def _place(src, st, root, counts):
@@ -421,6 +428,39 @@ def settled(root):
     return all(ino != -1 for _, ino, _, _ in stamps)
 
 
+def open_lock(root, name="root"):
+    """Open (made if need be) the lock of the kept tree at ``root``; return its descriptor.
+
+    Parameters
+    ----------
+    root : str
+        The kept tree's folder; its lock is ``root + ".lock"`` (its folder is made).
+    name : str
+        What to call ``root`` in an error (the parameter, or ``GRADER_TREE``).
+
+    Raises
+    ------
+    ValueError
+        When the lock is a symbolic link, or a file another user owns or may open.
+    """
+    flags = os.O_RDWR | os.O_CREAT | os.O_CLOEXEC | os.O_NOFOLLOW
+    path = root.rstrip("/") + ".lock"
+    os.makedirs(os.path.dirname(path), mode=0o755, exist_ok=True)    # as build_tree makes root's
+    try:
+        lock = os.open(path, flags, 0o600)
+    except OSError as exc:
+        if exc.errno != errno.ELOOP:
+            raise
+        raise ValueError(f"{name}: its lock {path} is a symbolic link") from None
+    st = os.fstat(lock)
+    # whoever may open the lock may flock it: exclusively, no batch would run; shared,
+    # every one would build a tree of its own
+    if st.st_uid != os.geteuid() or st.st_mode & 0o077 or not stat.S_ISREG(st.st_mode):
+        os.close(lock)
+        raise ValueError(f"{name}: its lock {path} is not a file only this user may open")
+    return lock
+
+
 def kept_tree(root, hidden, spare):
     """Use the tree kept at ``root`` (``GRADER_TREE``) for one batch; return its description.
 
@@ -449,24 +489,10 @@ def kept_tree(root, hidden, spare):
     Raises
     ------
     ValueError
-        When ``root + ".lock"`` is a symbolic link, or a file another user owns or may open.
+        From :func:`open_lock`.
     """
     hidden = list(hidden)
-    flags = os.O_RDWR | os.O_CREAT | os.O_CLOEXEC | os.O_NOFOLLOW
-    path = root.rstrip("/") + ".lock"
-    os.makedirs(os.path.dirname(path), mode=0o755, exist_ok=True)    # as build_tree makes root's
-    try:
-        lock = os.open(path, flags, 0o600)
-    except OSError as exc:
-        if exc.errno != errno.ELOOP:
-            raise
-        raise ValueError(f"root: its lock {path} is a symbolic link") from None
-    st = os.fstat(lock)
-    # whoever may open the lock may flock it: exclusively, no batch would run; shared,
-    # every one would build a tree of its own
-    if st.st_uid != os.geteuid() or st.st_mode & 0o077 or not stat.S_ISREG(st.st_mode):
-        os.close(lock)
-        raise ValueError(f"root: its lock {path} is not a file only this user may open")
+    lock = open_lock(root)
     info = None
     try:
         fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)

@@ -209,6 +209,12 @@ class ForkServer:
             not_dumpable()
         self.needs = {"preload": tuple(preload), "python_path": tuple(python_path), "warm": warm,
                       "tier": tier}
+        # the container tier's kept tree travels in the config: the server's environment is
+        # minimal. A lock the server would refuse is said here, in one line
+        self._kept_tree = os.environ.get("GRADER_TREE")
+        if tier == "container" and self._kept_tree:
+            from .chroot_tree import open_lock
+            os.close(open_lock(self._kept_tree, name="GRADER_TREE"))
         parent_sock, child_sock = socket.socketpair(socket.AF_UNIX, socket.SOCK_STREAM)
         self._lock = threading.Lock()
         self._live, self._stopped = weakref.WeakSet(), False     # see stop()
@@ -221,10 +227,8 @@ class ForkServer:
         env["PYTHONPATH"] = os.pathsep.join([_package_root()] + list(python_path)
                                             + [os.environ.get("PYTHONPATH", "")]).rstrip(os.pathsep)
         self._module_path = env["PYTHONPATH"].split(os.pathsep)
-        # the container tier's kept tree travels in the config: the server's environment is
-        # minimal. The hidden paths always come later (ready()): the grader builds a batch's
-        # tree meanwhile, and the server must not begin the same one
-        self._kept_tree = os.environ.get("GRADER_TREE")
+        # the hidden paths always come later (ready()): the grader builds a batch's tree
+        # meanwhile, and the server must not begin the same one
         config = json.dumps({"preload": list(preload), "python_path": list(python_path),
                              "tier": tier, "tree": self._kept_tree,
                              "scratch": self._confdir, "warm": warm})

@@ -331,10 +331,23 @@ def test_a_lock_another_user_could_hold_is_refused(tmp_path, sources, lock):
             pass
         os.chmod(path, 0o600 if lock == "another user's" else 0o644)
         if lock == "another user's":
+            if os.geteuid() != 0:
+                pytest.skip("giving a file to another user needs root")
             os.chown(path, 12345, 12345)
     with pytest.raises(ValueError, match="root"):
         chroot_tree.kept_tree(root, hidden, str(tmp_path / "spare"))
     assert not os.path.exists(root) and not os.path.exists(tmp_path / "elsewhere")
+
+
+def test_a_refused_lock_stops_the_batch_with_one_line_before_any_server(tmp_path, monkeypatch):
+    # the fork server would refuse it after its imports, with a traceback and no reason told
+    path = tmp_path / "kept.lock"
+    path.write_text("")
+    os.chmod(path, 0o644)
+    monkeypatch.setenv("GRADER_TREE", str(tmp_path / "kept"))
+    monkeypatch.setattr(subprocess, "Popen", lambda *a, **k: pytest.fail("a server was started"))
+    with pytest.raises(ValueError, match=r"^GRADER_TREE: its lock .*kept\.lock is not a file only this user"):
+        ForkServer(preload=["json"], tier="container", hide=[])
 
 
 def test_a_kept_tree_holds_no_working_folder_a_batch_left(tmp_path, sources):
