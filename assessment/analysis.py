@@ -108,7 +108,7 @@ def _alpha(g, j, sd):
     """Cronbach's α of phase ``j``, whose goal scores' SD is ``sd``: from the item sums, or
     from the answers if kept."""
     if g.item_sums is not None:
-        alpha = stats.cronbach_alpha_from_sums(g.values.shape[0], g.item_sums[0][j],
+        alpha = stats.cronbach_alpha_from_sums(g.n, g.item_sums[0][j],
                                                g.item_sums[1][j], None,
                                                check=g.items is not None, goal_sd=sd)
         if alpha is not None:
@@ -123,7 +123,7 @@ def _one(g, scale_min, scale_max):
     """The statistics of one GoalScores as a row, and notes about it."""
     label = f"{g.term}, {g.goal}"
     row = {"term": g.term, "pooled": g.pooled, "goal": g.goal, "phases": g.phases,
-           "n": int(g.values.shape[0]),
+           "n": int(g.n),
            "n_incomplete": g.n_incomplete, "n_missing": g.n_missing}
     notes = []
     if g.n_incomplete or g.n_missing:
@@ -132,12 +132,13 @@ def _one(g, scale_min, scale_max):
     if row["n"] < 2:
         notes.append(f"{label}: only {row['n']} complete student(s); no statistics")
         return row, notes
-    Y = g.values
-    pre, post = Y[:, 0], Y[:, -1]
     if g.pairs is not None:     # two phases of integer sums: once over the distinct pairs
+        # (the scores themselves are never made)
         desc, anova, t, w, effects, gains = paired_statistics(g.pairs, low=scale_min,
                                                               high=scale_max)
     else:
+        Y = g.values
+        pre, post = Y[:, 0], Y[:, -1]
         desc, anova = stats.describe(Y), stats.rm_anova(Y)
         t, w = stats.paired_t(pre, post), stats.wilcoxon(pre, post)
         effects = stats.effect_sizes(pre, post)
@@ -160,7 +161,7 @@ def _one(g, scale_min, scale_max):
         **gains,
         "alpha_pre_ci": list(feldt_interval(alphas[g.phases[0]], n, m)),
         "alpha_post_ci": list(feldt_interval(alphas[g.phases[-1]], n, m)),
-        "pairwise": stats.pairwise_t(Y, g.phases) if len(g.phases) > 2 else None,
+        "pairwise": stats.pairwise_t(g.values, g.phases) if len(g.phases) > 2 else None,
         "wilcoxon_W": w["W"], "wilcoxon_p": w["p"], "wilcoxon_method": w["method"],
         "n_zero": w["n_zero"],
         "alpha": alphas, "alpha_pre": alphas[g.phases[0]], "alpha_post": alphas[g.phases[-1]],

@@ -23,6 +23,148 @@ POOLED = "pooled"
 ``GoalScores.pooled``, never by the label)."""
 
 
+class _Later:
+    """A value of a :class:`_Deferred` attribute not made yet.
+
+    Parameters
+    ----------
+    make : callable
+        ``make()`` makes it.
+    length : int, optional
+        Its length, if known before it is made.
+    rows : callable, optional
+        ``rows(index)`` makes ``value[index]`` without making the rest.
+    """
+
+    def __init__(self, make, length=None, rows=None):
+        self.make, self.length, self.rows = make, length, rows
+
+
+class _Deferred:
+    """An attribute that may be set to a :class:`_Later` and is made on its first read (then
+    kept): what a report never reads is never written (the students' ids and goal scores,
+    88 MB on 2 M rows, of which its figures read 500 scores a group)."""
+
+    def __set_name__(self, owner, name):
+        self.name = name
+
+    def __get__(self, obj, owner=None):
+        if obj is None:             # no default (a dataclass asks the class)
+            raise AttributeError(self.name)
+        value = obj.__dict__[self.name]
+        if isinstance(value, _Later):
+            value = obj.__dict__[self.name] = value.make()
+        return value
+
+    def __set__(self, obj, value):
+        obj.__dict__[self.name] = value
+
+
+class _Stacked:
+    """Parts of all terms written into one array on its first read: a term's part is a view
+    of it, the pooled term's all of it. Subclasses say how long a part is and how it is
+    written."""
+
+    def __init__(self):
+        self.parts, self.bounds, self._all = [], [0], None
+
+    def add(self, part):
+        """Add the next term's part; returns its number."""
+        self.parts.append(part)
+        self.bounds.append(self.bounds[-1] + self._length(part))
+        return len(self.parts) - 1
+
+    def all(self):
+        """Every term's part, terms in order (the same array at every call, once every term
+        is added)."""
+        if self._all is None:
+            self._all = self._empty(self.bounds[-1])
+            for p, part in enumerate(self.parts):
+                self._write(part, self._all[self.bounds[p]:self.bounds[p + 1]])
+        return self._all
+
+    def term(self, p, keep=None):
+        """Part ``p`` (a view of :meth:`all`), or its rows ``keep``."""
+        out = self.all()[self.bounds[p]:self.bounds[p + 1]]
+        return out if keep is None else out[keep]
+
+
+class _TermIds(_Stacked):
+    """The students' ids of all terms; a part is the term's student codes in group order, or
+    ``None`` for a term of every student (codes 0, 1, … in order).
+
+    Parameters
+    ----------
+    names : numpy.ndarray of str
+        The id of each student code.
+    """
+
+    def __init__(self, names):
+        super().__init__()
+        self.names = names
+
+    def _length(self, who):
+        return self.names.size if who is None else who.size
+
+    def _empty(self, size):
+        return np.empty(size, dtype=self.names.dtype)
+
+    def _write(self, who, out):
+        if who is None:         # copied, not gathered
+            out[...] = self.names
+        else:
+            np.take(self.names, who, out=out)
+
+    def latest(self):
+        """The ids of the term added last, before every term is (not kept)."""
+        who = self.parts[-1]
+        return self.names if who is None else self.names[who]
+
+
+class _GoalStack(_Stacked):
+    """One goal's scores of all terms, column-major, each phase's scores contiguous (a
+    reduction over the students of a C-ordered (n, k) array is an order of magnitude
+    slower); a part is the (k, n) answer sums of a term's kept students.
+
+    Parameters
+    ----------
+    k : int
+        Phases.
+    m : int
+        The goal's items (a score is the sum / m).
+    """
+
+    def __init__(self, k, m):
+        super().__init__()
+        self.k, self.m = k, m
+
+    def _length(self, sums):
+        return sums.shape[1]
+
+    def _empty(self, size):
+        return np.empty((self.k, size)).T
+
+    def _write(self, sums, out):
+        np.divide(sums.T, self.m, out=out, dtype=float)      # float64, as s / m
+
+    def rows(self, index, p=None):
+        """The scores ``all()[index]`` (of part ``p``'s, if given), made from the parts."""
+        index = np.asarray(index, dtype=np.intp) + (0 if p is None else self.bounds[p])
+        which = np.searchsorted(self.bounds, index, side="right") - 1
+        out = np.empty((index.size, self.k))
+        for q in np.unique(which).tolist():
+            at = which == q
+            out[at] = np.divide(self.parts[q][:, index[at] - self.bounds[q]].T, self.m,
+                                dtype=float)
+        return out
+
+    def later(self, p=None):
+        """The :class:`_Later` of part ``p``'s scores, or of all of them."""
+        return _Later(self.all if p is None else lambda: self.term(p),
+                      self.bounds[-1] if p is None else self.bounds[p + 1] - self.bounds[p],
+                      lambda index: self.rows(index, p))
+
+
 @dataclass
 class GoalScores:
     """Paired scores of one goal in one term (or pooled over terms).
@@ -36,12 +178,15 @@ class GoalScores:
     values : numpy.ndarray, shape (n, k)
         Goal scores ``[points]`` of the *n* complete students in the *k* phases; each phase's
         scores contiguous (a reduction over the students of a C-ordered (n, 2) array is an
-        order of magnitude slower); from :func:`goal_scores`, rows of one column-major array
-        of the goal's scores in all terms, which is the pooled term's.
+        order of magnitude slower); from :func:`goal_scores`, made on first read, rows of
+        one column-major array of the goal's scores in all terms, which is the pooled
+        term's (:attr:`n` and :meth:`rows` do not make it).
     items : numpy.ndarray, shape (n, k, m), or None
         The same students' answers to the goal's *m* items, if kept (see ``item_sums``).
     students : numpy.ndarray of str, shape (n,)
-        Their ``student_id`` (pooled: each within its own term, terms in order).
+        Their ``student_id`` (pooled: each within its own term, terms in order); from
+        :func:`goal_scores`, made on first read, views of one array of all terms' ids where
+        a goal kept every student of a term.
     n_incomplete : int
         Students without a row in every phase (excluded).
     n_missing : int
@@ -63,15 +208,37 @@ class GoalScores:
     term: str
     goal: str
     phases: list
-    values: np.ndarray
+    values: np.ndarray = _Deferred()
     items: np.ndarray
-    students: np.ndarray
+    students: np.ndarray = _Deferred()
     n_incomplete: int
     n_missing: int
     item_sums: tuple = None
     excluded: list = None
     pooled: bool = False
     pairs: PairCounts = None
+
+    @property
+    def n(self):
+        """Number of complete students, ``values.shape[0]`` (without making ``values``)."""
+        value = self.__dict__["values"]
+        return value.length if isinstance(value, _Later) else value.shape[0]
+
+    def rows(self, index):
+        """Some students' scores, ``values[index]``, without making the others'.
+
+        Parameters
+        ----------
+        index : numpy.ndarray of int
+            Rows of ``values``.
+
+        Returns
+        -------
+        numpy.ndarray, shape (len(index), k)
+            Their scores ``[points]``.
+        """
+        value = self.__dict__["values"]
+        return value.rows(index) if isinstance(value, _Later) else value[index]
 
 
 def _reasons(ids, present, answered, complete, phases, goal):
@@ -422,16 +589,19 @@ def goal_scores(survey, *, pooled=True, keep_items=False, item_sums=True):
     levels = top if k == 2 else None
     # each goal's scores of all terms in one column-major array, a term's students after the
     # previous term's: a term's values are a view of it and the pooled term's all of it, not
-    # a copy of the terms' (16 MB a goal on 2 M rows)
-    stacked, filled = [np.empty((k, len(group_term))).T for _ in goals], [0] * len(goals)
-    # the same for the students' ids: a term's are a view, all terms' the pooled term's
-    all_ids, term_ids = np.empty(len(group_term), dtype=survey.student_names.dtype), []
+    # a copy of the terms' (16 MB a goal on 2 M rows), made when read
+    stacked = [_GoalStack(k, len(cols)) for cols in goals.values()]
+    # goal x phase x student sums of all terms, a term's students after the previous
+    # term's: the parts of ``stacked``
+    cubes = np.full((len(goals), k, len(group_term)), np.nan, dtype=row_sums.dtype)
+    # the same for the students' ids (made when read)
+    all_ids = _TermIds(survey.student_names)
+    every_kept = [True] * len(goals)          # a goal kept every student of each term
     out = []
     for t, term in enumerate(survey.terms):
         g0, n = int(term_bounds[t]), int(term_bounds[t + 1] - term_bounds[t])
-        # goal x phase x student sums: a goal's (n, k) values are cube[g].T / m,
-        # Fortran-ordered, and each phase's scores of a goal are contiguous
-        cube = np.full((len(goals), k, n), np.nan, dtype=row_sums.dtype)
+        # goal x phase x student sums: a goal's (n, k) values are cube[g].T / m
+        cube = cubes[:, :, g0:g0 + n]
         # integer answers: a goal's sum is nan only where the student has no row in the phase,
         # so the cube says who is present (below), and answered every item where present
         present = None if top is not None and goals else np.zeros((k, n), dtype=bool)
@@ -455,22 +625,16 @@ def goal_scores(survey, *, pooled=True, keep_items=False, item_sums=True):
         if integer:
             present = ~np.isnan(cube[0])
         complete = present.all(0)
-        ids = all_ids[g0:g0 + n]
-        if who is None:
-            ids[...] = survey.student_names
-        else:
-            np.take(survey.student_names, who, out=ids)
-        term_ids.append(ids)
+        all_ids.add(who)
         for g, (goal, span) in enumerate(zip(goals, spans)):
             answered_each = present if integer else ~np.isnan(cube[g])
             answered = complete if integer else answered_each.all(0)
             keep = complete & answered
             every = bool(keep.all())
+            every_kept[g] &= every
             m = len(goals[goal])
             answer_sums = cube[g] if every else cube[g][:, keep]
-            values = stacked[g][filled[g]:filled[g] + answer_sums.shape[1]]
-            filled[g] += answer_sums.shape[1]
-            np.divide(answer_sums.T, m, out=values, dtype=float)      # float64, as s / m
+            part = stacked[g].add(answer_sums)
             sums, squares, items = [], [], []
             for b, (rows, loc) in enumerate(blocks if item_sums or keep_items else []):
                 # rows of X in the order of ``loc``: the sums do not care (gathered only
@@ -493,39 +657,35 @@ def goal_scores(survey, *, pooled=True, keep_items=False, item_sums=True):
                     Z[loc[keep[loc]] if not every else loc] = X
                     items.append(Z[keep] if not every else Z)
             out.append(GoalScores(
-                term, goal, list(survey.phases), values,
-                np.stack(items, 1) if keep_items else None, ids[keep] if not every else ids,
+                term, goal, list(survey.phases), stacked[g].later(part),
+                np.stack(items, 1) if keep_items else None,
+                _Later(lambda t=t, keep=None if every else keep: all_ids.term(t, keep)),
                 int((~complete).sum()), int((complete & ~answered).sum()),
                 (np.array(sums), np.array(squares)) if item_sums else None,
-                [] if every else _reasons(ids, present.T, answered_each.T, complete,
+                [] if every else _reasons(all_ids.latest(), present.T, answered_each.T, complete,
                                           survey.phases, goal),
                 pairs=None if levels is None else pair_counts(answer_sums, m,
                                                                   m * levels + 1)))
     if pooled and n_terms > 1:
-        out.extend(_pool(out, goals, survey.phases,
-                         [values[:n] for values, n in zip(stacked, filled)],
-                         (all_ids, term_ids)))
+        out.extend(_pool(out, goals, survey.phases, [s.later() for s in stacked], all_ids,
+                         every_kept))
     return out
 
 
-def _pool(per_term, goals, phases, scores, ids):
+def _pool(per_term, goals, phases, scores, ids, every_kept):
     """Stack the terms' scores goal by goal (item sums add up); ``scores`` are each goal's
-    scores of all terms, stacked already, ``ids`` all terms' student ids and each term's
-    (views of them)."""
-    pooled, stacked = [], {}
-    for goal, values in zip(goals, scores):
+    scores of all terms, stacked already (:class:`_Later`), ``ids`` all terms' student ids (:class:`_TermIds`)
+    and ``every_kept`` whether each goal kept every student of each term."""
+    pooled = []
+    for goal, values, whole in zip(goals, scores, every_kept):
         parts = [g for g in per_term if g.goal == goal]
         items = (np.concatenate([g.items for g in parts])
                  if all(g.items is not None for g in parts) else None)
-        # goals that kept every student of each term share the terms' id arrays: all the
-        # terms' ids, else stacked once
-        key = tuple(id(g.students) for g in parts)
-        if key == tuple(id(term) for term in ids[1]):
-            stacked[key] = ids[0]
-        if key not in stacked:
-            stacked[key] = np.concatenate([g.students for g in parts])
+        # a goal that kept every student of each term shares the terms' ids: all of them
+        students = _Later(ids.all if whole else
+                          lambda parts=parts: np.concatenate([g.students for g in parts]))
         pooled.append(GoalScores(
-            POOLED, goal, list(phases), values, items, stacked[key],
+            POOLED, goal, list(phases), values, items, students,
             sum(g.n_incomplete for g in parts), sum(g.n_missing for g in parts),
             (sum(g.item_sums[0] for g in parts), sum(g.item_sums[1] for g in parts))
             if all(g.item_sums is not None for g in parts) else None, [], True,

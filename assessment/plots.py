@@ -40,7 +40,7 @@ def _summary(analysis, g):
 def _panels(analysis, title):
     """A figure with one panel per goal, and ``(goal, groups)`` for each panel."""
     fig = Figure(len(analysis.goals), title)
-    panels = [(goal, [g for g in analysis.scores if g.goal == goal and g.values.shape[0]])
+    panels = [(goal, [g for g in analysis.scores if g.goal == goal and g.n])
               for goal in analysis.goals]
     return fig, panels
 
@@ -81,7 +81,7 @@ def plot_means(analysis, path):
         summaries = [_summary(analysis, g) for g in groups]
         for j in range(k):
             means = [means[j] for means, *_ in summaries]
-            half = [_ci_half(g.values.shape[0], sds[j])
+            half = [_ci_half(g.n, sds[j])
                     for g, (_, sds, *_) in zip(groups, summaries)]
             ax.errorbars(x + (j - (k - 1) / 2) * width, means, half, color=colors[j])
         if i == 0:
@@ -117,9 +117,10 @@ def plot_differences(analysis, path):
         ax.hline(0)
         means, halves = [], []
         for t, g in enumerate(groups):
-            n = g.values.shape[0]
-            # a sample shows the spread as well as every point would, in a small file
-            Y = g.values if n <= SHOWN else g.values[rng.choice(n, SHOWN, replace=False)]
+            n = g.n
+            # a sample shows the spread as well as every point would, in a small file (only
+            # its scores are made)
+            Y = g.values if n <= SHOWN else g.rows(rng.choice(n, SHOWN, replace=False))
             shown = Y[:, -1] - Y[:, 0]
             ax.points(t + rng.uniform(-0.25, 0.25, shown.size), shown, color="#7f7f7f",
                       radius=1.6, opacity=0.4)
