@@ -175,10 +175,20 @@ def _run_start_mask(words):
     return start
 
 
-def _runs(words, start):
+def _narrowed(codes, count, narrow):
+    """``codes`` (of ``count`` distinct values) as ``int8`` if ``narrow`` and they fit, else
+    as they are."""
+    return codes.astype(np.int8) if narrow and count <= NARROW else codes
+
+
+NARROW = 127
+"""Distinct values up to which ``factorize_rows(..., narrow=True)`` gives ``int8`` codes."""
+
+
+def _runs(words, start, narrow=False):
     """Codes and first rows of rows of ``uint64`` words that come in long runs of one value
     (a term column of a file sorted by term), else ``None``; ``start`` marks the first row
-    of each run (:func:`_run_start_mask`).
+    of each run (:func:`_run_start_mask`); ``narrow``: see :func:`factorize_rows`.
 
     Only the runs' values are sorted (``np.unique``), and each run's code repeated over it:
     the same codes as ``np.unique`` of every row.
@@ -190,13 +200,15 @@ def _runs(words, start):
     starts = np.flatnonzero(start)
     _, first, run_codes = np.unique(words[starts], axis=0, return_index=True,
                                     return_inverse=True)
-    codes = np.repeat(run_codes.ravel(), np.diff(np.append(starts, n)))
+    codes = np.repeat(_narrowed(run_codes.ravel(), first.size, narrow),
+                      np.diff(np.append(starts, n)))
     return codes, starts[first]
 
 
-def _few_distinct(words, start):
+def _few_distinct(words, start, narrow=False):
     """Codes and first rows of rows of ``uint64`` words with at most :data:`FEW` distinct
-    values, else ``None``; ``start`` marks the first row of each run of equal rows.
+    values, else ``None``; ``start`` marks the first row of each run of equal rows;
+    ``narrow``: see :func:`factorize_rows`.
 
     The distinct values are taken from the first rows; if the first of them are each value
     once and the column repeats those rows, their codes are repeated, else every row is looked
@@ -207,7 +219,7 @@ def _few_distinct(words, start):
     n = words.shape[0]
     if n == 0:
         return None
-    few = _runs(words, start)
+    few = _runs(words, start, narrow)
     if few is not None:
         return few
     distinct, first = np.unique(words[:4096], axis=0, return_index=True)
@@ -218,13 +230,13 @@ def _few_distinct(words, start):
         # the first rows hold every value once and the column repeats them (each student's
         # phases in one order): their codes repeated, with one comparison of all rows
         _, codes = np.unique(words[:period], axis=0, return_inverse=True)
-        return np.tile(codes.ravel(), -(-n // period))[:n], first
+        return np.tile(_narrowed(codes.ravel(), period, narrow), -(-n // period))[:n], first
     if words.shape[1] == 1:
         codes = np.minimum(np.searchsorted(distinct[:, 0], words[:, 0]), distinct.shape[0] - 1)
         if (distinct[codes, 0] != words[:, 0]).any():
             return None
-        return codes, first
-    codes = np.full(n, -1, dtype=np.int64)
+        return _narrowed(codes, period, narrow), first
+    codes = np.full(n, -1, dtype=np.int8 if narrow else np.int64)     # FEW < NARROW
     for code, value in enumerate(distinct):
         codes[(words == value).all(1)] = code
     return (None if (codes < 0).any() else (codes, first))
@@ -261,7 +273,7 @@ def factorize(column):
     return codes, column[first]
 
 
-def factorize_rows(column):
+def factorize_rows(column, narrow=False):
     """:func:`factorize` without gathering the distinct cells: the codes, and the first row
     of each code.
 
@@ -269,10 +281,15 @@ def factorize_rows(column):
     ----------
     column : numpy.ndarray of dtype S
         The byte cells to code.
+    narrow : bool, optional
+        Codes of a column of few distinct cells (terms, phases: the only ones coded without
+        a sort) as ``int8`` when there are at most :data:`NARROW`: an eighth of the memory
+        written (14 MB a column on 2 M rows), for a caller whose arithmetic on them names
+        its wider type. Default False: ``intp``.
 
     Returns
     -------
-    tuple of numpy.ndarray of intp
+    tuple of numpy.ndarray of int
         ``(codes, first)``: ``codes`` as :func:`factorize` gives them, and ``first[c]`` the
         first row holding code ``c`` (``column[first]`` are the distinct cells).
 
@@ -291,7 +308,7 @@ def factorize_rows(column):
         padded = np.ascontiguousarray(column.astype(f"S{8 * words}")).view(">u8").reshape(
             n, words)
     start = _run_start_mask(padded)
-    few = _few_distinct(padded, start)
+    few = _few_distinct(padded, start, narrow)
     if few is not None:
         return few
     # a student's rows one after the other (pre, post): each run sorted once, not each row

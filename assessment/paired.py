@@ -406,8 +406,10 @@ def _interleaved_blocks(survey):
 def _sorted_blocks(survey):
     """The blocks of any survey, by a stable sort of the rows' block labels."""
     k, n_terms = len(survey.phases), len(survey.terms)
-    label = (survey.codes["term"] * k + survey.codes["phase"]).astype(
-        np.int16 if n_terms * k < 2**15 else np.int64)
+    # in the label's own type: the codes may be int8 (see factorize_rows)
+    label = np.multiply(survey.codes["term"], k,
+                        dtype=np.int16 if n_terms * k < 2**15 else np.int64)
+    label += survey.codes["phase"]
     order = np.argsort(label, kind="stable")          # radix sort for small ints
     sizes = np.bincount(label, minlength=n_terms * k)
     bounds = np.concatenate([[0], np.cumsum(sizes)])

@@ -418,7 +418,8 @@ a label of the 5-point agreement or frequency scales; give --labels FILE (column
     scores, files = _stacked(blocks), _stacked(files)
     keys = [_stacked([part[0][k] for part in parts]) for k in range(3)]
     lines = _stacked([part[3] for part in parts])
-    codes, firsts = zip(*(factorize_rows(k) for k in keys))
+    # terms' and phases' codes int8 (the block labels and keys name their wider types)
+    codes, firsts = zip(*(factorize_rows(k, narrow=j > 0) for j, k in enumerate(keys)))
     text = [decode(k[first]) for k, first in zip(keys, firsts)]
     keep, dropped = _resolve_duplicates(codes, files, lines, text, paths, duplicates)
     if keep is not None:
@@ -477,9 +478,10 @@ def _row_codes(codes, text, ordered, firsts):
 
 
 def _renumbered(codes, rank):
-    """``rank[codes]``: the codes themselves when ``rank`` keeps every code (terms whose
-    bytes sort as they appear), not a copy as long as the file."""
-    return codes if np.array_equal(rank, np.arange(rank.size)) else rank[codes]
+    """``rank[codes]``, as narrow as ``codes``: the codes themselves when ``rank`` keeps every
+    code (terms whose bytes sort as they appear), not a copy as long as the file."""
+    return codes if np.array_equal(rank, np.arange(rank.size)) else \
+        rank.astype(codes.dtype)[codes]
 
 
 def survey_from_arrays(student, term, phase, items, scores, item_map, *, phases=None,

@@ -62,6 +62,15 @@ def reference(survey):
     return out
 
 
+def assert_like_loop(scores, ref):
+    """Every group's scores (bit for bit), ids and counts are the per-student loop's."""
+    for g in scores:
+        r = ref[g.term, g.goal]
+        assert np.array_equal(g.values, r["values"])
+        assert g.students.tolist() == r["students"]
+        assert (g.n_incomplete, g.n_missing) == (r["n_incomplete"], r["n_missing"])
+
+
 @pytest.mark.parametrize("seed,shared_ids,likert,terms", [
     (1, True, True, 3), (2, False, True, 3), (3, True, False, 2),
     (4, False, True, 40),           # ids unique per term and many terms: the np.unique path
@@ -101,11 +110,7 @@ def test_integer_answers_with_students_missing_a_phase_equal_a_per_student_loop(
     ref = reference(survey)
     scores = goal_scores(survey)
     assert sum(g.n_incomplete for g in scores if not g.pooled) > 0
-    for g in scores:
-        r = ref[g.term, g.goal]
-        assert np.array_equal(g.values, r["values"])
-        assert g.students.tolist() == r["students"]
-        assert (g.n_incomplete, g.n_missing) == (r["n_incomplete"], 0)
+    assert_like_loop(scores, ref)
 
 
 def test_evenly_spaced_rows_take_the_view_path_and_agree():

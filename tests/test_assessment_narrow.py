@@ -1,0 +1,66 @@
+"""Terms' and phases' codes as int8: the same codes as numpy's, and block labels, keys and
+goal scores that do not wrap around when term x phase passes 127."""
+
+import numpy as np
+import pytest
+
+from assessment.columns import factorize_rows
+from assessment.paired import block_rows, goal_scores
+from assessment.survey import load_survey
+
+from test_assessment_paired import GOALS, ITEMS, assert_like_loop, reference
+
+
+@pytest.mark.parametrize("distinct", [2, 5, 32, 100, 127, 128, 200])
+@pytest.mark.parametrize("layout", ["runs", "repeating", "shuffled"])
+@pytest.mark.parametrize("width", [2, 12])        # one word as wide as the cells, or two words
+def test_narrow_codes_are_numpys_codes(distinct, layout, width):
+    rng = np.random.default_rng(distinct)
+    names = np.array([f"{'x' * (width - 2)}{v:02x}".encode() for v in range(distinct)])
+    if layout == "runs":                # a file sorted by term
+        column = np.repeat(names[rng.permutation(distinct)], 100)
+    elif layout == "repeating":         # each student's phases in one order
+        column = np.tile(names[rng.permutation(distinct)], 50)
+    else:
+        column = names[rng.integers(0, distinct, 20_000)]
+    codes, first = factorize_rows(column, narrow=True)
+    _, index, inverse = np.unique(column, return_index=True, return_inverse=True)
+    assert codes.tolist() == inverse.ravel().tolist()
+    assert first.tolist() == index.tolist()
+    wide, _ = factorize_rows(column)
+    assert wide.dtype == np.intp
+    # int8 whenever they fit and the column is coded without a sort
+    unsorted = layout == "runs" or distinct <= 32
+    assert codes.dtype == (np.int8 if distinct <= 127 and unsorted else np.intp)
+
+
+def test_more_term_phase_blocks_than_int8_holds_pair_as_a_loop_does(tmp_path):
+    # 32 terms x 5 phases, rows shuffled: int8 codes, block labels up to 159 (sorted, not
+    # sliced), keys of student x term x phase up to 32 * 32 * 5
+    rng = np.random.default_rng(4)
+    phases = [f"w{j}" for j in range(5)]
+    lines = ["student_id,term,phase," + ",".join(ITEMS)]
+    for t in range(32):
+        for s in range(6):
+            for phase in phases:
+                if rng.random() < 0.9:
+                    answers = ",".join(str(v) for v in rng.integers(1, 6, len(ITEMS)))
+                    lines.append(f"s{s},T{t:02d},{phase},{answers}")
+    body = lines[1:]
+    rng.shuffle(body)
+    survey_csv, items_csv = tmp_path / "survey.csv", tmp_path / "items.csv"
+    survey_csv.write_text("\n".join(lines[:1] + body) + "\n")
+    items_csv.write_text("item,goal\n" + "".join(f"{item},{goal}\n" for goal, items in
+                                                 GOALS.items() for item in items))
+    survey = load_survey(survey_csv, items_csv, phases=phases)
+    assert survey.codes["term"].dtype == survey.codes["phase"].dtype == np.int8
+    rows, sizes = block_rows(survey)
+    assert len(rows) == 160 and sum(sizes) == len(body)
+    for b, block in enumerate(rows):           # each block holds its term and phase's rows
+        t, j = divmod(b, 5)
+        assert (survey.term[block] == survey.terms[t]).all()
+        assert (survey.phase[block] == phases[j]).all()
+    ref = reference(survey)
+    scores = goal_scores(survey)
+    assert sum(g.n for g in scores if not g.pooled) > 0
+    assert_like_loop(scores, ref)
