@@ -124,7 +124,8 @@ class _TermIds(_Stacked):
 class _GoalStack(_Stacked):
     """One goal's scores of all terms, column-major, each phase's scores contiguous (a
     reduction over the students of a C-ordered (n, k) array is an order of magnitude
-    slower); a part is the (k, n) answer sums of a term's kept students.
+    slower); a part is the (k, n) answer sums of a term's kept students (of any numeric
+    type).
 
     Parameters
     ----------
@@ -152,7 +153,8 @@ class _GoalStack(_Stacked):
         index = np.asarray(index, dtype=np.intp) + (0 if p is None else self.bounds[p])
         which = np.searchsorted(self.bounds, index, side="right") - 1
         out = np.empty((index.size, self.k))
-        for q in np.unique(which).tolist():
+        # each part's rows (not np.unique of the parts: its first call costs 25 ms)
+        for q in range(int(which.min(initial=0)), int(which.max(initial=-1)) + 1):
             at = which == q
             out[at] = np.divide(self.parts[q][:, index[at] - self.bounds[q]].T, self.m,
                                 dtype=float)
@@ -593,9 +595,6 @@ def goal_scores(survey, *, pooled=True, keep_items=False, item_sums=True):
     # previous term's: a term's values are a view of it and the pooled term's all of it, not
     # a copy of the terms' (16 MB a goal on 2 M rows), made when read
     stacked = [_GoalStack(k, len(cols)) for cols in goals.values()]
-    # goal x phase x student sums of all terms, a term's students after the previous
-    # term's: the parts of ``stacked``
-    cubes = np.full((len(goals), k, len(group_term)), np.nan, dtype=row_sums.dtype)
     # the same for the students' ids (made when read)
     all_ids = _TermIds(survey.student_names)
     every_kept = [True] * len(goals)          # a goal kept every student of each term
@@ -603,7 +602,7 @@ def goal_scores(survey, *, pooled=True, keep_items=False, item_sums=True):
     for t, term in enumerate(survey.terms):
         g0, n = int(term_bounds[t]), int(term_bounds[t + 1] - term_bounds[t])
         # goal x phase x student sums: a goal's (n, k) values are cube[g].T / m
-        cube = cubes[:, :, g0:g0 + n]
+        cube = np.full((len(goals), k, n), np.nan, dtype=row_sums.dtype)
         # integer answers: a goal's sum is nan only where the student has no row in the phase,
         # so the cube says who is present (below), and answered every item where present
         present = None if top is not None and goals else np.zeros((k, n), dtype=bool)
@@ -636,7 +635,11 @@ def goal_scores(survey, *, pooled=True, keep_items=False, item_sums=True):
             every_kept[g] &= every
             m = len(goals[goal])
             answer_sums = cube[g] if every else cube[g][:, keep]
-            part = stacked[g].add(answer_sums)
+            # kept for the scores (made when read): integer sums in the narrowest integer
+            # type that holds them (the same floats when divided; a quarter of float32's
+            # memory for one-digit answers), others as they are
+            part = stacked[g].add(answer_sums if top is None else
+                                  answer_sums.astype(np.min_scalar_type(m * top)))
             sums, squares, items = [], [], []
             for b, (rows, loc) in enumerate(blocks if item_sums or keep_items else []):
                 # rows of X in the order of ``loc``: the sums do not care (gathered only
