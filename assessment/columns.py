@@ -176,13 +176,14 @@ def _run_start_mask(words):
 
 
 def _narrowed(codes, count, narrow):
-    """``codes`` (of ``count`` distinct values) as ``int8`` if ``narrow`` and they fit, else
-    as they are."""
-    return codes.astype(np.int8) if narrow and count <= NARROW else codes
-
-
-NARROW = 127
-"""Distinct values up to which ``factorize_rows(..., narrow=True)`` gives ``int8`` codes."""
+    """``codes`` (of ``count`` distinct values) in the narrowest of ``int8``, ``int16`` and
+    ``int32`` that holds them if ``narrow``, else as they are."""
+    if not narrow:
+        return codes
+    for dtype in (np.int8, np.int16, np.int32):
+        if count - 1 <= np.iinfo(dtype).max:
+            return codes.astype(dtype)
+    return codes
 
 
 def _runs(words, start, narrow=False):
@@ -236,7 +237,7 @@ def _few_distinct(words, start, narrow=False):
         if (distinct[codes, 0] != words[:, 0]).any():
             return None
         return _narrowed(codes, period, narrow), first
-    codes = np.full(n, -1, dtype=np.int8 if narrow else np.int64)     # FEW < NARROW
+    codes = np.full(n, -1, dtype=np.int8 if narrow else np.int64)     # FEW fit in int8
     for code, value in enumerate(distinct):
         codes[(words == value).all(1)] = code
     return (None if (codes < 0).any() else (codes, first))
@@ -282,10 +283,11 @@ def factorize_rows(column, narrow=False):
     column : numpy.ndarray of dtype S
         The byte cells to code.
     narrow : bool, optional
-        Codes of a column of few distinct cells (terms, phases: the only ones coded without
-        a sort) as ``int8`` when there are at most :data:`NARROW`: an eighth of the memory
-        written (14 MB a column on 2 M rows), for a caller whose arithmetic on them names
-        its wider type. Default False: ``intp``.
+        Codes in the narrowest of ``int8``, ``int16`` and ``int32`` that holds them, where
+        they are repeated over runs of equal cells or come from comparisons (terms, phases,
+        a student's adjacent rows): an eighth of the memory written for terms and phases
+        and half for students (14 and 8 MB on 2 M rows), for a caller whose arithmetic on
+        them names its wider type. Default False: ``intp``.
 
     Returns
     -------
@@ -316,7 +318,8 @@ def factorize_rows(column, narrow=False):
     if starts.size == n:
         return _sorted_codes(padded)
     codes, first = _sorted_codes(padded[starts])
-    return np.repeat(codes, np.diff(np.append(starts, n))), starts[first]
+    return (np.repeat(_narrowed(codes, first.size, narrow), np.diff(np.append(starts, n))),
+            starts[first])
 
 
 def _sorted_codes(words):

@@ -413,13 +413,15 @@ a label of the 5-point agreement or frequency scales; give --labels FILE (column
             block = np.full((scores.shape[0], len(names)), np.nan)
             block[:, [column[i] for i in its]] = scores
             blocks.append(block)
-        files.append(np.full(scores.shape[0], f, dtype=np.int32))
+        # the first file's numbers zeros, pages the system maps only when they are read
+        files.append(np.zeros(scores.shape[0], dtype=np.int32) if f == 0 else
+                     np.full(scores.shape[0], f, dtype=np.int32))
         notes += more
     scores, files = _stacked(blocks), _stacked(files)
     keys = [_stacked([part[0][k] for part in parts]) for k in range(3)]
     lines = _stacked([part[3] for part in parts])
-    # terms' and phases' codes int8 (the block labels and keys name their wider types)
-    codes, firsts = zip(*(factorize_rows(k, narrow=j > 0) for j, k in enumerate(keys)))
+    # narrow codes (the block labels, groups and keys name their wider types)
+    codes, firsts = zip(*(factorize_rows(k, narrow=True) for k in keys))
     text = [decode(k[first]) for k, first in zip(keys, firsts)]
     keep, dropped = _resolve_duplicates(codes, files, lines, text, paths, duplicates)
     if keep is not None:

@@ -11,27 +11,36 @@ from assessment.survey import load_survey
 from test_assessment_paired import GOALS, ITEMS, assert_like_loop, reference
 
 
-@pytest.mark.parametrize("distinct", [2, 5, 32, 100, 127, 128, 200])
-@pytest.mark.parametrize("layout", ["runs", "repeating", "shuffled"])
+def _narrowest(count):
+    """The narrowest signed type of int8, int16, int32 holding codes 0 .. count - 1."""
+    return next(t for t in (np.int8, np.int16, np.int32) if count - 1 <= np.iinfo(t).max)
+
+
+@pytest.mark.parametrize("distinct", [2, 5, 32, 100, 127, 128, 200, 32768, 40_000])
+@pytest.mark.parametrize("layout", ["runs", "pairs", "repeating", "shuffled"])
 @pytest.mark.parametrize("width", [2, 12])        # one word as wide as the cells, or two words
 def test_narrow_codes_are_numpys_codes(distinct, layout, width):
     rng = np.random.default_rng(distinct)
+    if width == 2 and distinct > 256:
+        pytest.skip("two bytes of hex hold 256 values")
     names = np.array([f"{'x' * (width - 2)}{v:02x}".encode() for v in range(distinct)])
     if layout == "runs":                # a file sorted by term
-        column = np.repeat(names[rng.permutation(distinct)], 100)
+        column = np.repeat(names[rng.permutation(distinct)], 3 if distinct > 1000 else 100)
+    elif layout == "pairs":             # a student's pre and post rows one after the other
+        column = np.repeat(names[rng.permutation(distinct)], 2)
     elif layout == "repeating":         # each student's phases in one order
-        column = np.tile(names[rng.permutation(distinct)], 50)
+        column = np.tile(names[rng.permutation(distinct)], 3 if distinct > 1000 else 50)
     else:
         column = names[rng.integers(0, distinct, 20_000)]
     codes, first = factorize_rows(column, narrow=True)
     _, index, inverse = np.unique(column, return_index=True, return_inverse=True)
     assert codes.tolist() == inverse.ravel().tolist()
     assert first.tolist() == index.tolist()
-    wide, _ = factorize_rows(column)
-    assert wide.dtype == np.intp
-    # int8 whenever they fit and the column is coded without a sort
-    unsorted = layout == "runs" or distinct <= 32
-    assert codes.dtype == (np.int8 if distinct <= 127 and unsorted else np.intp)
+    assert factorize_rows(column)[0].dtype == np.intp
+    assert np.iinfo(codes.dtype).max >= index.size - 1
+    # the narrowest type wherever the codes are repeated over runs or come from comparisons
+    if layout in ("runs", "pairs") or index.size <= 32:
+        assert codes.dtype == _narrowest(index.size)
 
 
 def test_more_term_phase_blocks_than_int8_holds_pair_as_a_loop_does(tmp_path):
@@ -53,7 +62,7 @@ def test_more_term_phase_blocks_than_int8_holds_pair_as_a_loop_does(tmp_path):
     items_csv.write_text("item,goal\n" + "".join(f"{item},{goal}\n" for goal, items in
                                                  GOALS.items() for item in items))
     survey = load_survey(survey_csv, items_csv, phases=phases)
-    assert survey.codes["term"].dtype == survey.codes["phase"].dtype == np.int8
+    assert all(c.dtype == np.int8 for c in survey.codes.values())
     rows, sizes = block_rows(survey)
     assert len(rows) == 160 and sum(sizes) == len(body)
     for b, block in enumerate(rows):           # each block holds its term and phase's rows
