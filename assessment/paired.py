@@ -310,9 +310,10 @@ def _float32_rows(X, bound):
 def _row_goal_sums(scores, goal_columns, blocks=None, top=1):
     """Each row's sum over each goal's items, shape (goals, rows); ``nan`` if one is missing.
 
-    Integer answers (``uint8``): float32 sums of all goals at once, the product of each chunk
-    of rows with the 0/1 matrix item → goal (exact, :func:`_float32_rows`; half the memory of
-    float64). Float scores (``nan`` would spread through a product): one ``np.add.reduceat``
+    Integer answers (``uint8``): the sums of all goals at once from float32 products of each
+    chunk of rows with the 0/1 matrix item → goal (exact, :func:`_float32_rows`), kept in
+    the narrowest unsigned type that holds them (``uint8`` for up to 51 one-digit answers: a
+    quarter of float32's memory), none missing. Float scores (``nan`` would spread through a product): one ``np.add.reduceat``
     over the item columns (put goal by goal first if a goal's items are not adjacent).
     Divided by the goal's number of items, either gives the goal scores: the same floats, as
     a float sum of small integers is exact too.
@@ -326,12 +327,15 @@ def _row_goal_sums(scores, goal_columns, blocks=None, top=1):
         weights = np.zeros((scores.shape[1], len(goal_columns)), dtype=np.float32)
         for g, cols in enumerate(goal_columns):
             weights[cols, g] = 1.0
-        sums = np.empty((len(goal_columns), scores.shape[0]), dtype=np.float32)
+        most = max((len(cols) for cols in goal_columns), default=0) * int(top)
+        sums = np.empty((len(goal_columns), scores.shape[0]), dtype=np.min_scalar_type(most))
         ranges = {b: range(scores.shape[0])[rows] for b, rows in (blocks or {}).items()}
         totals = {b: (np.zeros(scores.shape[1]), np.zeros(scores.shape[1])) for b in ranges}
         ones = np.ones(8192, dtype=np.float32)
+        products = np.empty((8192, len(goal_columns)), dtype=np.float32)
         for a, chunk in _float32_rows(scores, top * top if ranges else 1):
-            np.matmul(chunk, weights, out=sums[:, a:a + chunk.shape[0]].T)
+            product = np.matmul(chunk, weights, out=products[:chunk.shape[0]])
+            sums[:, a:a + chunk.shape[0]] = product.T          # exact integers
             parts = [(totals[b], part) for b, r in ranges.items()
                      for part in [_within(r, a, a + chunk.shape[0])] if part is not None]
             for (total, _), part in parts:
@@ -589,6 +593,7 @@ def goal_scores(survey, *, pooled=True, keep_items=False, item_sums=True):
     row_sums, totals = _row_goal_sums(scores, list(goals.values()), fused, top)
     survey.block_sums.update(totals)
     term_bounds = np.searchsorted(group_term, np.arange(n_terms + 1))
+    integer = top is not None                 # uint8 answers: none missing
     # integer answers, two phases: the statistics from the counts of each pair of scores
     levels = top if k == 2 else None
     # each goal's scores of all terms in one column-major array, a term's students after the
@@ -601,11 +606,12 @@ def goal_scores(survey, *, pooled=True, keep_items=False, item_sums=True):
     out = []
     for t, term in enumerate(survey.terms):
         g0, n = int(term_bounds[t]), int(term_bounds[t + 1] - term_bounds[t])
-        # goal x phase x student sums: a goal's (n, k) values are cube[g].T / m
-        cube = np.full((len(goals), k, n), np.nan, dtype=row_sums.dtype)
-        # integer answers: a goal's sum is nan only where the student has no row in the phase,
-        # so the cube says who is present (below), and answered every item where present
-        present = None if top is not None and goals else np.zeros((k, n), dtype=bool)
+        # goal x phase x student sums: a goal's (n, k) values are cube[g].T / m; integer
+        # sums are never missing (who is present says whose are there)
+        shape = (len(goals), k, n)
+        cube = np.zeros(shape, row_sums.dtype) if integer else np.full(shape, np.nan,
+                                                                        row_sums.dtype)
+        present = np.zeros((k, n), dtype=bool)
         # a term of every student: its groups are the student codes 0, 1, … in order, its
         # ids all the names (copied, not gathered)
         who = None if n == survey.student_names.size else np.empty(n, dtype=np.intp)
@@ -615,16 +621,12 @@ def goal_scores(survey, *, pooled=True, keep_items=False, item_sums=True):
             # evenly spaced rows (a file sorted by term and student) are read as views
             rows = block_of[b]
             loc = group[rows] - g0
-            if present is not None:
-                present[j, loc] = True
+            present[j, loc] = True
             for g in range(len(goals)):       # 1-D gathers: twice as fast as one 2-D
                 cube[g, j, loc] = row_sums[g, rows]
             if who is not None:                 # student codes: ids made once, below
                 who[loc] = survey.codes["student"][rows]
             blocks.append((rows, loc))
-        integer = present is None
-        if integer:
-            present = ~np.isnan(cube[0])
         complete = present.all(0)
         all_ids.add(who)
         for g, (goal, span) in enumerate(zip(goals, spans)):
@@ -635,11 +637,9 @@ def goal_scores(survey, *, pooled=True, keep_items=False, item_sums=True):
             every_kept[g] &= every
             m = len(goals[goal])
             answer_sums = cube[g] if every else cube[g][:, keep]
-            # kept for the scores (made when read): integer sums in the narrowest integer
-            # type that holds them (the same floats when divided; a quarter of float32's
-            # memory for one-digit answers), others as they are
-            part = stacked[g].add(answer_sums if top is None else
-                                  answer_sums.astype(np.min_scalar_type(m * top)))
+            # kept for the scores, made when read (integer sums: the same floats when
+            # divided)
+            part = stacked[g].add(answer_sums)
             sums, squares, items = [], [], []
             for b, (rows, loc) in enumerate(blocks if item_sums or keep_items else []):
                 # rows of X in the order of ``loc``: the sums do not care (gathered only

@@ -4,9 +4,10 @@ goal scores that do not wrap around when term x phase passes 127."""
 import numpy as np
 import pytest
 
+from assessment.analysis import analyze_scores
 from assessment.columns import factorize_rows
 from assessment.paired import block_rows, goal_scores
-from assessment.survey import load_survey
+from assessment.survey import load_survey, survey_from_arrays
 
 from test_assessment_paired import GOALS, ITEMS, assert_like_loop, reference
 
@@ -73,3 +74,31 @@ def test_more_term_phase_blocks_than_int8_holds_pair_as_a_loop_does(tmp_path):
     scores = goal_scores(survey)
     assert sum(g.n for g in scores if not g.pooled) > 0
     assert_like_loop(scores, ref)
+
+
+def test_goal_sums_past_255_pair_as_a_loop_does():
+    # uint8 answers up to 9 on a goal of 30 items: sums up to 270, kept in uint16 (a uint8
+    # sum would wrap around); students missing a phase here and there
+    rng = np.random.default_rng(12)
+    items = [f"Q{i}" for i in range(1, 33)]
+    goals = {"wide": items[:30], "narrow": items[30:]}
+    student, term, phase, answers = [], [], [], []
+    for t in range(2):
+        for s in range(40):
+            for p in ("pre", "post"):
+                if rng.random() < 0.1:
+                    continue
+                student.append(f"s{s}")
+                term.append(f"T{t}")
+                phase.append(p)
+                answers.append(rng.integers(8 if p == "post" else 5, 10, len(items)))
+    survey = survey_from_arrays(student, term, phase, items,
+                                np.array(answers, dtype=np.uint8), goals)
+    ref = reference(survey, goals)
+    scores = goal_scores(survey)
+    assert max(g.values.max() for g in scores if g.goal == "wide") * 30 > 255
+    assert_like_loop(scores, ref)
+    stats = analyze_scores(scores, scale_max=9.0)    # from the pairs' counts of the sums
+    for g in scores:
+        row = stats.row(g.term, g.goal, pooled=g.pooled)
+        assert row["pre_mean"] == pytest.approx(ref[g.term, g.goal]["values"][:, 0].mean())

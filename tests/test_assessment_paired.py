@@ -33,7 +33,7 @@ def messy(seed, terms=3, students=25, phases=("pre", "mid", "post"), shared_ids=
                               phases=list(phases))
 
 
-def reference(survey):
+def reference(survey, goals=GOALS):
     """Straightforward: dicts of student -> phase -> answers, one term and goal at a time."""
     col = {item: j for j, item in enumerate(survey.items)}
     out = {}
@@ -43,7 +43,7 @@ def reference(survey):
             answers.setdefault(survey.student[i], {})[survey.phase[i]] = survey.scores[i]
         ids = sorted(answers)
         complete = [s for s in ids if all(p in answers[s] for p in survey.phases)]
-        for goal, items in GOALS.items():
+        for goal, items in goals.items():
             cols = [col[c] for c in items]
             kept = [s for s in complete
                     if not any(np.isnan(answers[s][p][cols]).any() for p in survey.phases)]
@@ -51,7 +51,7 @@ def reference(survey):
             out[term, goal] = {"values": items_.mean(2), "items": items_,
                                "students": kept, "n_incomplete": len(ids) - len(complete),
                                "n_missing": len(complete) - len(kept)}
-    for goal in GOALS:
+    for goal in goals:
         parts = [out[t, goal] for t in survey.terms]
         out[POOLED, goal] = {
             "values": np.concatenate([p["values"] for p in parts]),
