@@ -312,9 +312,10 @@ def _row_goal_sums(scores, goal_columns, blocks=None, top=1):
 
     Integer answers (``uint8``): the sums of all goals at once from float32 products of each
     chunk of rows with the 0/1 matrix item → goal (exact, :func:`_float32_rows`), kept in
-    the narrowest unsigned type that holds them (``uint8`` for up to 51 one-digit answers: a
-    quarter of float32's memory), none missing. Float scores (``nan`` would spread through a product): one ``np.add.reduceat``
-    over the item columns (put goal by goal first if a goal's items are not adjacent).
+    the narrowest unsigned type that holds them (``uint8`` while a goal's sums stay below
+    256, e.g. up to 51 answers of 1–5: a quarter of float32's memory), none missing. Float
+    scores (``nan`` would spread through a product): one ``np.add.reduceat`` over the item
+    columns (put goal by goal first if a goal's items are not adjacent).
     Divided by the goal's number of items, either gives the goal scores: the same floats, as
     a float sum of small integers is exact too.
 
@@ -679,8 +680,9 @@ def goal_scores(survey, *, pooled=True, keep_items=False, item_sums=True):
 
 def _pool(per_term, goals, phases, scores, ids, every_kept):
     """Stack the terms' scores goal by goal (item sums add up); ``scores`` are each goal's
-    scores of all terms, stacked already (:class:`_Later`), ``ids`` all terms' student ids (:class:`_TermIds`)
-    and ``every_kept`` whether each goal kept every student of each term."""
+    scores of all terms, stacked already (:class:`_Later`), ``ids`` all terms' student ids
+    (:class:`_TermIds`) and ``every_kept`` whether each goal kept every student of each
+    term."""
     pooled = []
     for goal, values, whole in zip(goals, scores, every_kept):
         parts = [g for g in per_term if g.goal == goal]
