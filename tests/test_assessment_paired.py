@@ -33,7 +33,7 @@ def messy(seed, terms=3, students=25, phases=("pre", "mid", "post"), shared_ids=
                               phases=list(phases))
 
 
-def reference(survey):
+def reference(survey, goals=GOALS):
     """Straightforward: dicts of student -> phase -> answers, one term and goal at a time."""
     col = {item: j for j, item in enumerate(survey.items)}
     out = {}
@@ -43,7 +43,7 @@ def reference(survey):
             answers.setdefault(survey.student[i], {})[survey.phase[i]] = survey.scores[i]
         ids = sorted(answers)
         complete = [s for s in ids if all(p in answers[s] for p in survey.phases)]
-        for goal, items in GOALS.items():
+        for goal, items in goals.items():
             cols = [col[c] for c in items]
             kept = [s for s in complete
                     if not any(np.isnan(answers[s][p][cols]).any() for p in survey.phases)]
@@ -51,7 +51,7 @@ def reference(survey):
             out[term, goal] = {"values": items_.mean(2), "items": items_,
                                "students": kept, "n_incomplete": len(ids) - len(complete),
                                "n_missing": len(complete) - len(kept)}
-    for goal in GOALS:
+    for goal in goals:
         parts = [out[t, goal] for t in survey.terms]
         out[POOLED, goal] = {
             "values": np.concatenate([p["values"] for p in parts]),
@@ -60,6 +60,15 @@ def reference(survey):
             "n_incomplete": sum(p["n_incomplete"] for p in parts),
             "n_missing": sum(p["n_missing"] for p in parts)}
     return out
+
+
+def assert_like_loop(scores, ref):
+    """Every group's scores (bit for bit), ids and counts are the per-student loop's."""
+    for g in scores:
+        r = ref[g.term, g.goal]
+        assert np.array_equal(g.values, r["values"])
+        assert g.students.tolist() == r["students"]
+        assert (g.n_incomplete, g.n_missing) == (r["n_incomplete"], r["n_missing"])
 
 
 @pytest.mark.parametrize("seed,shared_ids,likert,terms", [
@@ -101,11 +110,7 @@ def test_integer_answers_with_students_missing_a_phase_equal_a_per_student_loop(
     ref = reference(survey)
     scores = goal_scores(survey)
     assert sum(g.n_incomplete for g in scores if not g.pooled) > 0
-    for g in scores:
-        r = ref[g.term, g.goal]
-        assert np.array_equal(g.values, r["values"])
-        assert g.students.tolist() == r["students"]
-        assert (g.n_incomplete, g.n_missing) == (r["n_incomplete"], 0)
+    assert_like_loop(scores, ref)
 
 
 def test_evenly_spaced_rows_take_the_view_path_and_agree():
