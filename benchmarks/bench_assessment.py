@@ -119,19 +119,29 @@ def baseline(survey, items, out):
     pd.DataFrame(rows).to_csv(out, index=False)
 
 
+LAUNCHER = """
+import json, os, subprocess, sys, time
+t0 = time.perf_counter()
+proc = subprocess.Popen(sys.argv[1:], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+err = proc.stderr.read().decode()
+_, status, usage = os.wait4(proc.pid, 0)
+print(json.dumps({"wall_s": time.perf_counter() - t0, "cpu_s": usage.ru_utime + usage.ru_stime,
+                  "peak_kb": usage.ru_maxrss, "code": os.waitstatus_to_exitcode(status), "err": err[-2000:]}))
+"""
+"""Runs one timed command and reports its wall, CPU and peak memory. A child's peak resident
+memory starts from its parent's (Linux keeps the high-water mark over fork and exec): this
+small interpreter, not the benchmark holding pandas and the survey, is the parent."""
+
+
 def timed(cmd):
     """Wall time, CPU time of the child and its peak resident memory [MB]."""
-    t0 = time.perf_counter()
-    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
-                            env={**os.environ, "MPLBACKEND": "Agg"})
-    _, status, usage = os.wait4(proc.pid, 0)
-    wall = time.perf_counter() - t0
-    err = proc.stderr.read().decode()
-    proc.stderr.close()
-    if os.waitstatus_to_exitcode(status) != 0:
-        raise RuntimeError(f"{cmd[:4]} failed: {err[-2000:]}")
-    return {"wall_s": round(wall, 3), "cpu_s": round(usage.ru_utime + usage.ru_stime, 3),
-            "peak_mb": round(usage.ru_maxrss / 1024, 1)}
+    done = subprocess.run([sys.executable, "-I", "-S", "-c", LAUNCHER, *cmd], capture_output=True, text=True,
+                          env={**os.environ, "MPLBACKEND": "Agg"}, check=True)
+    got = json.loads(done.stdout)
+    if got["code"] != 0:
+        raise RuntimeError(f"{cmd[:4]} failed: {got['err']}")
+    return {"wall_s": round(got["wall_s"], 3), "cpu_s": round(got["cpu_s"], 3),
+            "peak_mb": round(got["peak_kb"] / 1024, 1)}
 
 
 def compare_F(ours_json, base_csv):
@@ -189,12 +199,11 @@ def markdown(result):
         f"The floor, each a fresh process (best of {result['repeat']}); 30× the baseline's "
         f"CPU time would be {s['baseline']['cpu_best'] / 30:.2f} s of CPU:",
         "",
-        "| part of the work | wall, best [s] | CPU, best [s] |",
-        "|---|---|---|",
+        "| part of the work | wall, best [s] | CPU, best [s] | peak memory [MB] |",
+        "|---|---|---|---|",
     ]
-    # (no memory column: a child's peak counts the benchmark's own, inherited over fork+exec)
     for name, f in result["floor"].items():
-        lines.append(f"| {name} | {f['wall_best']} | {f['cpu_best']} |")
+        lines.append(f"| {name} | {f['wall_best']} | {f['cpu_best']} | {f['peak_mb']} |")
     lines += [
         "",
         result["notes"],
@@ -262,9 +271,10 @@ def main(argv=None):
                   "from start to exit, runs alternating. Wall times on a shared machine vary "
                   "with its load; CPU time (user + system of the process) varies less. The "
                   "floor rows do only that part of the work: when the imports alone take more "
-                  "than 1/30 of the baseline's time, no report in this process reaches 30×. A "
-                  "child's peak memory starts from the benchmark's own (Linux keeps the "
-                  "high-water mark over fork and exec), so none is shown for the floor. Every "
+                  "than 1/30 of the baseline's time, no report in this process reaches 30×. "
+                  "Each command is started by a small interpreter of its own: a child's peak "
+                  "memory starts from its parent's (Linux keeps the high-water mark over fork "
+                  "and exec), which would otherwise be the benchmark's, holding pandas. Every "
                   "run is in assessment.json."),
         "machine": {"python": platform.python_version(), "numpy": np.__version__,
                     "pandas": pandas.__version__, "pingouin": pingouin.__version__,
