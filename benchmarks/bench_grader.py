@@ -338,13 +338,16 @@ def fixed_cost(lab, tier):
     server's start costs its own CPU and this process's while it starts (the container
     tier's chroot tree is built here, beside the server's imports).
     """
-    from grader.grade import start_server
+    from grader import grade as grade_module
     from grader.labs import load_lab
     with CpuMeter() as meter:
         t0, c0 = time.monotonic(), time.process_time()
         loaded = load_lab(str(lab))
         t1, c1 = time.monotonic(), time.process_time()
-        server = start_server(loaded, tier, list(loaded.hide))
+        # hidden as in a batch (the outputs and submissions lie outside the tree's sources):
+        # a kept tree built here is the one the batch uses
+        hide = list(loaded.hide) + [str(Path(grade_module.__file__).resolve().parent)]
+        server = grade_module.start_server(loaded, tier, hide)
         t2, c2 = time.monotonic(), time.process_time()
         server.close()
     return {"load_lab_s": round(t1 - t0, 3), "load_lab_cpu_s": round(c1 - c0, 3),
