@@ -17,13 +17,13 @@ def _narrowest(count):
     return next(t for t in (np.int8, np.int16, np.int32) if count - 1 <= np.iinfo(t).max)
 
 
-@pytest.mark.parametrize("distinct", [2, 5, 32, 100, 127, 128, 200, 32768, 40_000])
 @pytest.mark.parametrize("layout", ["runs", "pairs", "repeating", "shuffled"])
-@pytest.mark.parametrize("width", [2, 12])        # one word as wide as the cells, or two words
+# cells of one word as wide as them (two hex digits: at most 256 values), or of two words
+@pytest.mark.parametrize("distinct, width", [(d, w) for w in (2, 12)
+                                             for d in (2, 5, 32, 100, 127, 128, 200, 32768, 40_000)
+                                             if w > 2 or d <= 256])
 def test_narrow_codes_are_numpys_codes(distinct, layout, width):
     rng = np.random.default_rng(distinct)
-    if width == 2 and distinct > 256:
-        pytest.skip("two bytes of hex hold 256 values")
     names = np.array([f"{'x' * (width - 2)}{v:02x}".encode() for v in range(distinct)])
     if layout == "runs":                # a file sorted by term
         column = np.repeat(names[rng.permutation(distinct)], 3 if distinct > 1000 else 100)
