@@ -16,7 +16,7 @@ from pathlib import Path
 
 import pytest
 
-from grader import confine
+from grader import chroot_tree, confine
 from grader.autograder import prepare
 from grader.cli import main
 from grader.exercise import Case, Question
@@ -82,10 +82,13 @@ def test_run_autograder_scores_like_local_grading_in_container_conditions(tmp_pa
     manifest = root / "sandbox-tree" / ".grader-tree.json"
     if os.geteuid() == 0:         # what setup.sh does once: the chroot tree, reused per submission
         prepare(root)
-        built = manifest.stat().st_mtime_ns
+        built = json.loads(manifest.read_text())
     res = _run_autograder(root)
     if os.geteuid() == 0:
-        assert manifest.stat().st_mtime_ns == built, "the tree setup.sh built was rebuilt"
+        # rebuilt only if its sources changed meanwhile: in a fresh clone, tests running
+        # beside this one write bytecode and numba's cache into the checkout's folders
+        assert json.loads(manifest.read_text())["build"] == built["build"] \
+            or not chroot_tree._current(built, walk=True), "the tree setup.sh built was rebuilt"
     assert res["score"] == pytest.approx(EXPECTED["partial"]["total"], abs=1e-4)
     assert sum(t["score"] for t in res["tests"]) == pytest.approx(res["score"], abs=1e-3)
     by_q = {}
