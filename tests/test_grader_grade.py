@@ -202,6 +202,7 @@ def test_cli_assign_and_bad_option(tmp_path, capsys):
     assert "jobs must be an integer >= 1; got 0" in capsys.readouterr().err
 
 
+@pytest.mark.slow     # 17 s, two full batches; make test came to 299 s in a fresh clone
 def test_sigkill_midway_then_rerun_gives_the_same_gradebook(tmp_path):
     subs = tmp_path / "subs"
     subs.mkdir()
