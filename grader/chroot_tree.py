@@ -383,8 +383,7 @@ def build_tree(root, hidden, sources=None, build=True, fresh=False):
     if not build:
         return None
     counts = {"files": 0, "hidden": 0, "stamps": [], "digests": {}}
-    kept = current and old.get("hidden") == hidden and "sources" in old \
-        and all(_under(s, sources) for s in old["sources"])
+    kept = current and old["hidden"] == hidden and all(_under(s, sources) for s in old["sources"])
     if kept:
         # built with the same hidden paths from sources all kept: link the sources it lacks
         # (an existing entry is left as it is), so the tree is what a new build would be.
@@ -418,14 +417,10 @@ def settled(root):
     """True when the tree at ``root`` will be reused while its sources stay as they are.
 
     False when one of them had changed just before it was stamped (:data:`RACY_NS`), or
-    there is no tree.
+    there is no tree to trust (:func:`_manifest`).
     """
-    try:
-        with open(os.path.join(root, MANIFEST)) as fh:
-            stamps = json.load(fh)["stamps"]
-    except (OSError, ValueError, KeyError):
-        return False
-    return all(ino != -1 for _, ino, _, _ in stamps)
+    stamps = _manifest(root).get("stamps")
+    return bool(stamps) and all(ino != -1 for _, ino, _, _ in stamps)
 
 
 def open_lock(root, name="root"):

@@ -9,7 +9,7 @@ from assessment.columns import factorize_rows
 from assessment.paired import block_rows, goal_scores
 from assessment.survey import load_survey, survey_from_arrays
 
-from test_assessment_paired import GOALS, ITEMS, assert_like_loop, reference
+from test_assessment_paired import GOALS, ITEMS, assert_like_loop, goal_scores_like_loop, reference
 
 
 def _narrowest(count):
@@ -70,10 +70,8 @@ def test_more_term_phase_blocks_than_int8_holds_pair_as_a_loop_does(tmp_path):
         t, j = divmod(b, 5)
         assert (survey.term[block] == survey.terms[t]).all()
         assert (survey.phase[block] == phases[j]).all()
-    ref = reference(survey)
-    scores = goal_scores(survey)
+    scores = goal_scores_like_loop(survey)
     assert sum(g.n for g in scores if not g.pooled) > 0
-    assert_like_loop(scores, ref)
 
 
 def test_goal_sums_past_255_pair_as_a_loop_does():

@@ -62,6 +62,14 @@ def reference(survey, goals=GOALS):
     return out
 
 
+def goal_scores_like_loop(survey, goals=GOALS):
+    """The survey's goal scores, each group's scores (bit for bit), ids and counts checked
+    against the per-student loop's (:func:`reference`)."""
+    scores = goal_scores(survey)
+    assert_like_loop(scores, reference(survey, goals))
+    return scores
+
+
 def assert_like_loop(scores, ref):
     """Every group's scores (bit for bit), ids and counts are the per-student loop's."""
     for g in scores:
@@ -107,10 +115,8 @@ def test_integer_answers_with_students_missing_a_phase_equal_a_per_student_loop(
     answers = np.nan_to_num(m.scores, nan=3.0).astype(np.uint8)
     survey = survey_from_arrays(m.student, m.term, m.phase, ITEMS, answers, GOALS,
                                 phases=["pre", "post"])
-    ref = reference(survey)
-    scores = goal_scores(survey)
+    scores = goal_scores_like_loop(survey)
     assert sum(g.n_incomplete for g in scores if not g.pooled) > 0
-    assert_like_loop(scores, ref)
 
 
 def test_evenly_spaced_rows_take_the_view_path_and_agree():
