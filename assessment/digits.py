@@ -12,13 +12,26 @@ checks that both readers give the same table.
 """
 
 from collections.abc import Sequence
+from functools import lru_cache
 
 import numpy as np
 
-__all__ = ["scan_digits", "ByteColumns"]
+__all__ = ["scan_digits", "ByteColumns", "line_dtype"]
 
 _NEWLINE, _ZERO = 10, 48
 _PADDING = (9, 32)              # tab and space: the careful reader strips them off cells
+
+
+def line_dtype(last):
+    """The type of the rows' file line numbers up to ``last``: 4 bytes while they fit (8 MB
+    less written on 2 M rows than ``int64``), the same for every reader of a file.
+
+    Examples
+    --------
+    >>> line_dtype(2_000_001), line_dtype(2**31)
+    (dtype('int32'), dtype('int64'))
+    """
+    return np.dtype(np.int32 if last < 2**31 else np.int64)
 
 
 def _every_window(buf, width):
@@ -53,6 +66,15 @@ def _windows(buf, starts, width):
     return out
 
 
+@lru_cache(maxsize=None)
+def _masks(width):
+    """The ``width + 1`` masks of :func:`_blank_past` (row L: ones before L), one
+    ``V{width}`` item each (made once per width, read-only)."""
+    masks = np.tri(width + 1, width, -1, dtype=np.uint8).view(f"V{width}").ravel()
+    masks.flags.writeable = False
+    return masks
+
+
 def _blank_past(rows, lengths):
     """Zero the bytes of each row past its length (in place): a shorter cell of an ``S``
     column is padded with zeros.
@@ -64,8 +86,7 @@ def _blank_past(rows, lengths):
     n, width = rows.shape
     if not width:
         return
-    masks = np.tri(width + 1, width, -1, dtype=np.uint8)     # row L: ones before L
-    mask = masks.view(f"V{width}").ravel()[lengths].view(np.uint8).reshape(n, width)
+    mask = _masks(width)[lengths].view(np.uint8).reshape(n, width)
     np.multiply(rows, mask, out=rows)
 
 
@@ -303,5 +324,5 @@ def scan_digits(data, start, ncols, delimiter, first_line):
         pos = stop
     values = values[:n]
     columns = ByteColumns([column[:n] for column in keys], values)
-    lines = first_line + np.arange(n, dtype=np.int64)
+    lines = np.arange(first_line, first_line + n, dtype=line_dtype(first_line + n))
     return columns, lines, (p, values)

@@ -286,25 +286,28 @@ _EXACT = 2 ** 24
 """Integers up to this are exact in float32, and so is every partial sum of them below it."""
 
 
-def _float32_rows(X, bound):
+def _float32_rows(X, bound, layers=1):
     """Consecutive row chunks of an integer matrix as float32, one reused buffer.
 
     A chunk has at most 8192 rows (a buffer that stays in cache) and so few that a column
     sum of values up to ``bound`` stays below :data:`_EXACT`: a float32 BLAS product over a
     chunk is then the exact integer, in whatever order it adds (8192 rows of one-digit
-    squares, 81 each, sum to 663,552).
+    squares, 81 each, sum to 663,552). ``layers`` > 1: the buffer holds as many chunks of
+    rows, the first one X's, the others left to the caller (the squares of the answers,
+    see :func:`_row_goal_sums`), each contiguous.
 
     Yields
     ------
     tuple
-        ``(first row, chunk)``; the chunk is overwritten by the next one.
+        ``(first row, chunk)``; the chunk (rows × columns, or layers × rows × columns) is
+        overwritten by the next one.
     """
     rows = max(1, min(8192, _EXACT // max(int(bound), 1)))
-    buffer = np.empty((min(rows, X.shape[0]), X.shape[1]), dtype=np.float32)
+    buffer = np.empty((layers, min(rows, X.shape[0]), X.shape[1]), dtype=np.float32)
     for a in range(0, X.shape[0], rows):
-        chunk = buffer[:min(rows, X.shape[0] - a)]
-        chunk[...] = X[a:a + rows]
-        yield a, chunk
+        chunk = buffer[:, :min(rows, X.shape[0] - a)]
+        chunk[0] = X[a:a + rows]
+        yield a, chunk if layers > 1 else chunk[0]
 
 
 def _row_goal_sums(scores, goal_columns, blocks=None, top=1):
@@ -325,26 +328,44 @@ def _row_goal_sums(scores, goal_columns, blocks=None, top=1):
     float32 chunks instead of converting every answer again (empty without ``blocks``).
     """
     if scores.dtype == np.uint8:
-        weights = np.zeros((scores.shape[1], len(goal_columns)), dtype=np.float32)
+        q = scores.shape[1]
+        weights = np.zeros((q, len(goal_columns)), dtype=np.float32)
         for g, cols in enumerate(goal_columns):
             weights[cols, g] = 1.0
         most = max((len(cols) for cols in goal_columns), default=0) * int(top)
         sums = np.empty((len(goal_columns), scores.shape[0]), dtype=np.min_scalar_type(most))
-        ranges = {b: range(scores.shape[0])[rows] for b, rows in (blocks or {}).items()}
-        totals = {b: (np.zeros(scores.shape[1]), np.zeros(scores.shape[1])) for b in ranges}
+        meets = _BlocksMet(blocks or {}, scores.shape[0])
+        totals = {b: (np.zeros(q), np.zeros(q)) for b in meets.labels}
         ones = np.ones(8192, dtype=np.float32)
         products = np.empty((8192, len(goal_columns)), dtype=np.float32)
-        for a, chunk in _float32_rows(scores, top * top if ranges else 1):
-            product = np.matmul(chunk, weights, out=products[:chunk.shape[0]])
-            sums[:, a:a + chunk.shape[0]] = product.T          # exact integers
-            parts = [(totals[b], part) for b, r in ranges.items()
-                     for part in [_within(r, a, a + chunk.shape[0])] if part is not None]
-            for (total, _), part in parts:
-                total += ones[:len(range(chunk.shape[0])[part])] @ chunk[part]
-            if parts:
-                np.square(chunk, out=chunk)
-            for (_, squares), part in parts:
-                squares += ones[:len(range(chunk.shape[0])[part])] @ chunk[part]
+        # each chunk with its squares (a second layer): one product with ones sums both
+        # for every block the chunk holds
+        for a, both in _float32_rows(scores, top * top if totals else 1, 2 if totals else 1):
+            chunk = both[0] if totals else both
+            m = chunk.shape[0]
+            product = np.matmul(chunk, weights, out=products[:m])
+            sums[:, a:a + m] = product.T          # exact integers
+            parts = meets.parts(a, m)
+            if not parts:
+                continue
+            np.square(chunk, out=both[1])
+            step = parts[0][1].step
+            if m % step == 0 and len(parts) == step and all(
+                    part.step == step and len(range(m)[part]) == m // step for _, part in parts):
+                # the chunk is the step interleaved blocks of one term (each student's pre
+                # row, then his post row): rows of one block are one column range of the
+                # chunk seen as m / step rows of step answer rows each
+                column = ones[:m // step] @ both.reshape(2, m // step, step * q)
+                for b, part in parts:
+                    total, squares = totals[b]
+                    total += column[0, q * part.start:q * (part.start + 1)]
+                    squares += column[1, q * part.start:q * (part.start + 1)]
+                continue
+            for b, part in parts:
+                column = ones[:len(range(m)[part])] @ both[:, part]
+                total, squares = totals[b]
+                total += column[0]
+                squares += column[1]
         return sums, totals
     flat = [c for cols in goal_columns for c in cols]
     if flat != list(range(flat[0], flat[0] + len(flat))):
@@ -354,6 +375,51 @@ def _row_goal_sums(scores, goal_columns, blocks=None, top=1):
     starts = flat[0] + np.concatenate([[0], np.cumsum(sizes)[:-1]])
     view = scores[:, flat[0]:flat[-1] + 1]
     return np.add.reduceat(view, starts - flat[0], axis=1).T, {}
+
+
+class _BlocksMet:
+    """The blocks of rows (``{block: slice}``) that a chunk of rows meets, and their rows in
+    it: the bounds of every block are compared at once, so that a chunk costs the few
+    blocks it meets (those of the one or two terms it spans), not a test of every block.
+
+    Parameters
+    ----------
+    blocks : dict
+        ``{block: slice}`` of rows with a positive step.
+    n : int
+        Rows in all.
+    """
+
+    def __init__(self, blocks, n):
+        ranges = {b: range(n)[rows] for b, rows in blocks.items()}
+        self.ranges = {b: r for b, r in ranges.items() if len(r)}
+        self.labels = list(ranges)
+        self._order = list(self.ranges)
+        self._first = np.array([r.start for r in self.ranges.values()], dtype=np.int64)
+        self._after = np.array([r[-1] + 1 for r in self.ranges.values()], dtype=np.int64)
+
+    def parts(self, a, m):
+        """The blocks met by rows ``a`` to ``a + m`` and their rows of the chunk.
+
+        Parameters
+        ----------
+        a, m : int
+            First row of the chunk and its number of rows.
+
+        Returns
+        -------
+        list of tuple
+            ``(block, slice)``: the block's rows in the chunk (row ``a`` is its row 0).
+        """
+        if not self._order:
+            return []
+        out = []
+        for i in np.flatnonzero((self._first < a + m) & (self._after > a)).tolist():
+            b = self._order[i]
+            part = _within(self.ranges[b], a, a + m)
+            if part is not None:
+                out.append((b, part))
+        return out
 
 
 def _within(rows, a, b):

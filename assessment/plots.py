@@ -14,7 +14,25 @@ from .svg import COLORS, Figure
 __all__ = ["plot_means", "plot_differences"]
 
 SHOWN = 500
-"""Students drawn per term and goal in :func:`plot_differences` (a random sample above)."""
+"""Students drawn per term and goal in :func:`plot_differences` (an evenly spaced sample
+above)."""
+
+_GOLDEN = (5 ** 0.5 - 1) / 2
+"""The golden ratio's fraction: the points' offsets ``i * _GOLDEN mod 1`` spread evenly over
+their slot whatever their number (Weyl's sequence), as random offsets do only on average."""
+
+
+def _shown(n):
+    """The students drawn of ``n``: all up to :data:`SHOWN`, else every ``n / SHOWN``-th in
+    the group's order (students in id order): a sample spread over the whole group, the same
+    on every run, without a random generator (importing ``numpy.random`` costs a report of
+    2,000,000 rows about 2 % of its time)."""
+    return None if n <= SHOWN else np.arange(SHOWN) * n // SHOWN
+
+
+def _jitter(size, half):
+    """``size`` horizontal offsets in ``[-half, half)``, spread evenly (:data:`_GOLDEN`)."""
+    return (np.arange(size) * _GOLDEN % 1.0 - 0.5) * (2 * half)
 
 
 def _ci_half(n, sd, confidence=0.95):
@@ -105,7 +123,6 @@ def plot_differences(analysis, path):
     None
     """
     fig, panels = _panels(analysis, "Paired differences (red: mean and 95 % CI)")
-    rng = np.random.default_rng(0)
     first, last = analysis.phases[0], analysis.phases[-1]
     span = analysis.scale_max - analysis.scale_min
     for i, (goal, groups) in enumerate(panels):
@@ -120,10 +137,11 @@ def plot_differences(analysis, path):
             n = g.n
             # a sample shows the spread as well as every point would, in a small file (only
             # its scores are made)
-            Y = g.values if n <= SHOWN else g.rows(rng.choice(n, SHOWN, replace=False))
+            pick = _shown(n)
+            Y = g.values if pick is None else g.rows(pick)
             shown = Y[:, -1] - Y[:, 0]
-            ax.points(t + rng.uniform(-0.25, 0.25, shown.size), shown, color="#7f7f7f",
-                      radius=1.6, opacity=0.4)
+            ax.points(t + _jitter(shown.size, 0.25), shown, color="#7f7f7f", radius=1.6,
+                      opacity=0.4)
             *_, mean, sd = _summary(analysis, g)
             means.append(mean)
             halves.append(_ci_half(n, sd))

@@ -34,7 +34,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .digits import scan_digits
+from .digits import line_dtype, scan_digits
 from .errors import InputError, where
 
 __all__ = ["Table", "read_table", "decode"]
@@ -416,4 +416,5 @@ def read_table(path, *, fast=True):
                                    header_line + 1)
     for note in notes:
         log.warning(note)
+    lines = lines.astype(line_dtype(int(lines[-1]) if lines.size else 0), copy=False)
     return Table(name, header, columns, lines, notes, header_line, digits)

@@ -16,6 +16,9 @@ interpreter, their imports, reading the CSV and writing their results:
   ``pingouin.rm_anova`` + ``pingouin.ttest(paired=True)`` + one-sample ``pingouin.wilcoxon`` of
   the differences + ``pingouin.cronbach_alpha`` of each phase; the results to a CSV. It does less
   than ours (no pooled block, no effect-size CIs, no plots, no report).
+* **ours with numpy's 2 MB pages**: the same command with ``NUMPY_MADVISE_HUGEPAGE=1``, which
+  the ``assessment`` command otherwise sets to 0 (see :mod:`assessment.cli`): what that
+  setting is worth, measured in the same rounds.
 
 The floor (:data:`FLOOR`): fresh processes that do only part of the work, timed the same way
 in each round: the interpreter alone, the third-party imports the report needs, the report's
@@ -27,9 +30,9 @@ install`` does and as pandas and pingouin are: a Python run with ``PYTHONDONTWRI
 (some CI and sandbox environments set it) would otherwise compile assessment's sources in every
 run, about 0.1 s of CPU that an installed package never pays.
 
-Each side runs ``--repeat`` times, alternating (ours, baseline, ours, …), so that a shared
-machine's load falls on both alike; wall time, CPU time (user + system of the child) and peak
-resident memory of every run are recorded (``os.wait4``), and F of every term × goal of the
+Each side runs ``--repeat`` times, alternating (ours, baseline, ours with 2 MB pages, ours,
+…), so that a shared machine's load falls on all alike; wall time, CPU time (user + system
+of the child, and the system part) and peak resident memory of every run are recorded (``os.wait4``), and F of every term × goal of the
 baseline is compared with ours. Writes ``benchmarks/results/assessment.json`` and ``.md``.
 
 Run: ``.venv/bin/python benchmarks/bench_assessment.py [--students N] [--terms T]``.
@@ -126,22 +129,24 @@ proc = subprocess.Popen(sys.argv[1:], stdout=subprocess.DEVNULL, stderr=subproce
 err = proc.stderr.read().decode()
 _, status, usage = os.wait4(proc.pid, 0)
 print(json.dumps({"wall_s": time.perf_counter() - t0, "cpu_s": usage.ru_utime + usage.ru_stime,
-                  "peak_kb": usage.ru_maxrss, "code": os.waitstatus_to_exitcode(status), "err": err[-2000:]}))
+                  "sys_s": usage.ru_stime, "peak_kb": usage.ru_maxrss, "code": os.waitstatus_to_exitcode(status), "err": err[-2000:]}))
 """
 """Runs one timed command and reports its wall, CPU and peak memory. A child's peak resident
 memory starts from its parent's (Linux keeps the high-water mark over fork and exec): this
 small interpreter, not the benchmark holding pandas and the survey, is the parent."""
 
 
-def timed(cmd):
-    """Wall time, CPU time of the child and its peak resident memory [MB]."""
-    done = subprocess.run([sys.executable, "-I", "-S", "-c", LAUNCHER, *cmd], capture_output=True, text=True,
-                          env={**os.environ, "MPLBACKEND": "Agg"}, check=True)
+def timed(cmd, env=None):
+    """Wall time, CPU time (and its system part) of the child and its peak resident memory
+    [MB]; ``env``: variables set for the child."""
+    done = subprocess.run([sys.executable, "-I", "-S", "-c", LAUNCHER, *cmd],
+                          capture_output=True, text=True,
+                          env={**os.environ, "MPLBACKEND": "Agg", **(env or {})}, check=True)
     got = json.loads(done.stdout)
     if got["code"] != 0:
         raise RuntimeError(f"{cmd[:4]} failed: {got['err']}")
     return {"wall_s": round(got["wall_s"], 3), "cpu_s": round(got["cpu_s"], 3),
-            "peak_mb": round(got["peak_kb"] / 1024, 1)}
+            "sys_s": round(got["sys_s"], 3), "peak_mb": round(got["peak_kb"] / 1024, 1)}
 
 
 def compare_F(ours_json, base_csv):
@@ -174,13 +179,14 @@ def markdown(result):
         f"{result['machine']['pingouin']}, {result['machine']['cpus']} CPUs, load average "
         f"{result['machine']['load_before']} before and {result['machine']['load_after']} after.",
         "",
-        "| side | wall, best [s] | wall, median [s] | CPU, best [s] | peak memory [MB] |",
-        "|---|---|---|---|---|",
+        "| side | wall, best [s] | wall, median [s] | CPU, best [s] | of it system [s] | "
+        "peak memory [MB] |",
+        "|---|---|---|---|---|---|",
     ]
-    for side in ("ours", "baseline"):
+    for side in ("ours", "baseline", "ours_2mb_pages"):
         lines.append(f"| {result['label'][side]} | {s[side]['wall_best']} | "
                      f"{s[side]['wall_median']} | {s[side]['cpu_best']} | "
-                     f"{s[side]['peak_mb']} |")
+                     f"{s[side]['sys_of_cpu_best']} | {s[side]['peak_mb']} |")
     lines += [
         "",
         f"Speed-up (baseline / ours): wall best {s['speedup_wall_best']}×, wall median "
@@ -238,11 +244,12 @@ def main(argv=None):
         base_cmd = [sys.executable, __file__, "--baseline", str(survey), str(ITEMS),
                     str(Path(tmp) / "baseline.csv")]
         load_before = round(os.getloadavg()[0], 1)
-        runs = {"ours": [], "baseline": []}
+        runs = {"ours": [], "baseline": [], "ours_2mb_pages": []}
         floor_runs = {name: [] for name in FLOOR}
         for _ in range(args.repeat):
             runs["ours"].append(timed(ours_cmd))
             runs["baseline"].append(timed(base_cmd))
+            runs["ours_2mb_pages"].append(timed(ours_cmd, {"NUMPY_MADVISE_HUGEPAGE": "1"}))
             for name, code in FLOOR.items():
                 floor_runs[name].append(timed([sys.executable, "-c", code, str(survey)]))
         load_after = round(os.getloadavg()[0], 1)
@@ -251,10 +258,12 @@ def main(argv=None):
 
     def side(rs):
         walls = sorted(r["wall_s"] for r in rs)
+        best = min(rs, key=lambda r: r["cpu_s"])
         return {"wall_best": walls[0], "wall_median": walls[len(walls) // 2],
-                "cpu_best": min(r["cpu_s"] for r in rs), "peak_mb": max(r["peak_mb"] for r in rs)}
+                "cpu_best": best["cpu_s"], "sys_of_cpu_best": best["sys_s"],
+                "peak_mb": max(r["peak_mb"] for r in rs)}
 
-    summary = {"ours": side(runs["ours"]), "baseline": side(runs["baseline"])}
+    summary = {name: side(rs) for name, rs in runs.items()}
     floor = {name: side(rs) for name, rs in floor_runs.items()}
     for key, field in (("wall_best", "wall_best"), ("wall_median", "wall_median"),
                        ("cpu_best", "cpu_best")):
@@ -264,7 +273,9 @@ def main(argv=None):
                  "rows": 2 * args.students * args.terms, "csv_mb": csv_mb},
         "repeat": args.repeat,
         "label": {"ours": "`assessment report` (full report)",
-                  "baseline": "pandas + pingouin script (4 calls per term × goal)"},
+                  "baseline": "pandas + pingouin script (4 calls per term × goal)",
+                  "ours_2mb_pages": "`assessment report` with numpy's 2 MB pages "
+                                    "(`NUMPY_MADVISE_HUGEPAGE=1`)"},
         "runs": runs, "summary": summary, "floor": floor, "floor_runs": floor_runs,
         "max_rel_diff_F": rel, "groups_compared": groups,
         "notes": ("Both sides start from the same CSV file in fresh processes and are timed "
@@ -274,8 +285,11 @@ def main(argv=None):
                   "than 1/30 of the baseline's time, no report in this process reaches 30×. "
                   "Each command is started by a small interpreter of its own: a child's peak "
                   "memory starts from its parent's (Linux keeps the high-water mark over fork "
-                  "and exec), which would otherwise be the benchmark's, holding pandas. Every "
-                  "run is in assessment.json."),
+                  "and exec), which would otherwise be the benchmark's, holding pandas. The "
+                  "`assessment` command sets NUMPY_MADVISE_HUGEPAGE=0 (numpy's arrays of 4 MB "
+                  "and more in 4 KB pages) unless the user set it; the last row is the same "
+                  "command with numpy's default, timed in the same rounds. Every run is in "
+                  "assessment.json."),
         "machine": {"python": platform.python_version(), "numpy": np.__version__,
                     "pandas": pandas.__version__, "pingouin": pingouin.__version__,
                     "cpus": os.cpu_count(), "load_before": load_before,

@@ -203,3 +203,22 @@ def test_figures_draw_the_reports_own_means_and_intervals(tmp_path):
     for plot in (plot_means, plot_differences):
         plot(analysis, tmp_path / "b.svg")
         assert (tmp_path / "b.svg").read_text() != first[plot]
+
+
+def test_differences_sample_spreads_over_the_group_and_its_offsets_over_the_slot():
+    # the drawn students: all of a small group; of a large one, SHOWN of them, each once,
+    # from the first to within one step of the last (not the first SHOWN of the file)
+    from assessment.plots import SHOWN, _jitter, _shown
+
+    assert _shown(SHOWN) is None
+    for n in (SHOWN + 1, 1_000, 123_457):
+        pick = _shown(n)
+        assert pick.size == SHOWN and np.all(np.diff(pick) > 0)
+        assert pick[0] == 0 and n - n / SHOWN - 1 <= pick[-1] < n
+    # offsets in [-half, half), every tenth of the slot holding a tenth of them (a Weyl
+    # sequence's counts stay within a few of it; random offsets' would be off by ~sqrt(n/10))
+    for size in (7, 500, 10_000):
+        x = _jitter(size, 0.25)
+        assert np.all((-0.25 <= x) & (x < 0.25))
+        counts = np.histogram(x, bins=10, range=(-0.25, 0.25))[0]
+        assert np.all(np.abs(counts - size / 10) <= 3), counts

@@ -282,3 +282,16 @@ def test_fast_columns_make_answer_cells_only_when_asked(tmp_path):
     assert fast.columns[3].dtype == careful.columns[3].dtype
     with pytest.raises(IndexError):
         fast.columns[6]
+
+
+def test_blanking_masks_are_made_once_per_width_and_cannot_be_written():
+    # the table of masks is shared by every chunk: a write through it would blank the cells
+    # of every later chunk wrongly, so it is read-only
+    from assessment.digits import _blank_past, _masks
+
+    assert _masks(5) is _masks(5)
+    with pytest.raises(ValueError):
+        _masks(5)[0] = _masks(5)[1]
+    rows = np.full((3, 5), ord("x"), dtype=np.uint8)
+    _blank_past(rows, np.array([0, 2, 5]))
+    assert rows.tolist() == [[0] * 5, [120, 120, 0, 0, 0], [120] * 5]

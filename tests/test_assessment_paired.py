@@ -165,11 +165,12 @@ def test_block_rows_are_each_term_and_phase_rows_in_file_order(drop):
 
 @pytest.mark.parametrize("top", [5, 9])
 def test_block_item_sums_from_the_goal_sums_pass_equal_plain_sums(top):
-    # sorted by term (terms of 2,500 to 3,500 students): the blocks are slices that the
-    # 8,192-row chunks of the goal sums cut anywhere; each block's item sums and sums of
-    # squares must be the integer sums over its rows
+    # sorted by term (terms of 2,500 to 9,000 students): the blocks are slices that the
+    # 8,192-row chunks of the goal sums cut anywhere (a chunk of two terms' blocks, and
+    # chunks wholly of one term's two interleaved blocks); each block's item sums and sums
+    # of squares must be the integer sums over its rows
     rng = np.random.default_rng(top)
-    sizes = [3000, 2500, 3500]
+    sizes = [3000, 2500, 3500, 9000]
     student = [f"s{i}" for n in sizes for i in range(n) for _ in range(2)]
     term = [f"T{t}" for t, n in enumerate(sizes) for _ in range(2 * n)]
     phase = ["pre", "post"] * sum(sizes)
