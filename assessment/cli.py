@@ -12,11 +12,6 @@ import sys
 # threads (started when numpy is imported, which is after this line) only spin, about a
 # second of CPU on 2 M rows and a third of numpy's import. One thread, unless the user chose.
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
-# Its arrays are each made once and soon freed: numpy's advice to back arrays of 4 MB and more
-# with 2 MB pages (read at its import) had the kernel clear 2 MB at each first touch, 0.25-0.5 s
-# of system CPU on 2 M rows against 0.14-0.26 s with 4 KB pages (docs/assessment.md). Unless
-# the user chose.
-os.environ.setdefault("NUMPY_MADVISE_HUGEPAGE", "0")
 
 __all__ = ["main", "build_parser"]
 

@@ -282,6 +282,14 @@ def _groups(survey):
     return group, keys // max(n_ids, 1)
 
 
+def _inverse(loc):
+    """The inverse of ``loc`` (values in ``range(loc.size)``) if it is a permutation, that is
+    ``inverse[loc[i]] == i``, else ``None`` (a value repeated)."""
+    inverse = np.full(loc.size, -1, dtype=np.intp)
+    inverse[loc] = np.arange(loc.size)
+    return inverse if inverse.min(initial=0) >= 0 else None
+
+
 _EXACT = 2 ** 24
 """Integers up to this are exact in float32, and so is every partial sum of them below it."""
 
@@ -682,15 +690,25 @@ def goal_scores(survey, *, pooled=True, keep_items=False, item_sums=True):
         # a term of every student: its groups are the student codes 0, 1, … in order, its
         # ids all the names (copied, not gathered)
         who = None if n == survey.student_names.size else np.empty(n, dtype=np.intp)
-        blocks = []
+        blocks, inverse, inverted = [], None, None
         for j in range(k):
             b = t * k + j
             # evenly spaced rows (a file sorted by term and student) are read as views
             rows = block_of[b]
             loc = group[rows] - g0
-            present[j, loc] = True
-            for g in range(len(goals)):       # 1-D gathers: twice as fast as one 2-D
-                cube[g, j, loc] = row_sums[g, rows]
+            if loc.size == n and not (inverted is not None and np.array_equal(loc, inverted)):
+                inverse, inverted = _inverse(loc), loc
+            if loc.size == n and inverse is not None:
+                # every student of the term once: the sums gathered in student order (2.5
+                # times faster than scattering them), one inverse for the phases whose rows
+                # list the students alike (each student's rows one after the other)
+                present[j] = True
+                for g in range(len(goals)):
+                    np.take(row_sums[g, rows], inverse, out=cube[g, j])
+            else:
+                present[j, loc] = True
+                for g in range(len(goals)):       # 1-D scatters: twice as fast as one 2-D
+                    cube[g, j, loc] = row_sums[g, rows]
             if who is not None:                 # student codes: ids made once, below
                 who[loc] = survey.codes["student"][rows]
             blocks.append((rows, loc))

@@ -16,9 +16,6 @@ interpreter, their imports, reading the CSV and writing their results:
   ``pingouin.rm_anova`` + ``pingouin.ttest(paired=True)`` + one-sample ``pingouin.wilcoxon`` of
   the differences + ``pingouin.cronbach_alpha`` of each phase; the results to a CSV. It does less
   than ours (no pooled block, no effect-size CIs, no plots, no report).
-* **ours with numpy's 2 MB pages**: the same command with ``NUMPY_MADVISE_HUGEPAGE=1``, which
-  the ``assessment`` command otherwise sets to 0 (see :mod:`assessment.cli`): what that
-  setting is worth, measured in the same rounds.
 
 The floor (:data:`FLOOR`): fresh processes that do only part of the work, timed the same way
 in each round: the interpreter alone, the third-party imports the report needs, the report's
@@ -30,10 +27,10 @@ install`` does and as pandas and pingouin are: a Python run with ``PYTHONDONTWRI
 (some CI and sandbox environments set it) would otherwise compile assessment's sources in every
 run, about 0.1 s of CPU that an installed package never pays.
 
-Each side runs ``--repeat`` times, alternating (ours, baseline, ours with 2 MB pages, ours,
-…), so that a shared machine's load falls on all alike; wall time, CPU time (user + system
-of the child, and the system part) and peak resident memory of every run are recorded (``os.wait4``), and F of every term × goal of the
-baseline is compared with ours. Writes ``benchmarks/results/assessment.json`` and ``.md``.
+Each side runs ``--repeat`` times, alternating (ours, baseline, ours, …), so that a shared
+machine's load falls on both alike; wall time, CPU time (user + system of the child, and the
+system part) and peak resident memory of every run are recorded (``os.wait4``), and F of
+every term × goal of the baseline is compared with ours. Writes ``benchmarks/results/assessment.json`` and ``.md``.
 
 Run: ``.venv/bin/python benchmarks/bench_assessment.py [--students N] [--terms T]``.
 """
@@ -136,12 +133,12 @@ memory starts from its parent's (Linux keeps the high-water mark over fork and e
 small interpreter, not the benchmark holding pandas and the survey, is the parent."""
 
 
-def timed(cmd, env=None):
+def timed(cmd):
     """Wall time, CPU time (and its system part) of the child and its peak resident memory
-    [MB]; ``env``: variables set for the child."""
+    [MB]."""
     done = subprocess.run([sys.executable, "-I", "-S", "-c", LAUNCHER, *cmd],
                           capture_output=True, text=True,
-                          env={**os.environ, "MPLBACKEND": "Agg", **(env or {})}, check=True)
+                          env={**os.environ, "MPLBACKEND": "Agg"}, check=True)
     got = json.loads(done.stdout)
     if got["code"] != 0:
         raise RuntimeError(f"{cmd[:4]} failed: {got['err']}")
@@ -183,7 +180,7 @@ def markdown(result):
         "peak memory [MB] |",
         "|---|---|---|---|---|---|",
     ]
-    for side in ("ours", "baseline", "ours_2mb_pages"):
+    for side in ("ours", "baseline"):
         lines.append(f"| {result['label'][side]} | {s[side]['wall_best']} | "
                      f"{s[side]['wall_median']} | {s[side]['cpu_best']} | "
                      f"{s[side]['sys_of_cpu_best']} | {s[side]['peak_mb']} |")
@@ -244,12 +241,11 @@ def main(argv=None):
         base_cmd = [sys.executable, __file__, "--baseline", str(survey), str(ITEMS),
                     str(Path(tmp) / "baseline.csv")]
         load_before = round(os.getloadavg()[0], 1)
-        runs = {"ours": [], "baseline": [], "ours_2mb_pages": []}
+        runs = {"ours": [], "baseline": []}
         floor_runs = {name: [] for name in FLOOR}
         for _ in range(args.repeat):
             runs["ours"].append(timed(ours_cmd))
             runs["baseline"].append(timed(base_cmd))
-            runs["ours_2mb_pages"].append(timed(ours_cmd, {"NUMPY_MADVISE_HUGEPAGE": "1"}))
             for name, code in FLOOR.items():
                 floor_runs[name].append(timed([sys.executable, "-c", code, str(survey)]))
         load_after = round(os.getloadavg()[0], 1)
@@ -273,9 +269,7 @@ def main(argv=None):
                  "rows": 2 * args.students * args.terms, "csv_mb": csv_mb},
         "repeat": args.repeat,
         "label": {"ours": "`assessment report` (full report)",
-                  "baseline": "pandas + pingouin script (4 calls per term × goal)",
-                  "ours_2mb_pages": "`assessment report` with numpy's 2 MB pages "
-                                    "(`NUMPY_MADVISE_HUGEPAGE=1`)"},
+                  "baseline": "pandas + pingouin script (4 calls per term × goal)"},
         "runs": runs, "summary": summary, "floor": floor, "floor_runs": floor_runs,
         "max_rel_diff_F": rel, "groups_compared": groups,
         "notes": ("Both sides start from the same CSV file in fresh processes and are timed "
@@ -285,11 +279,8 @@ def main(argv=None):
                   "than 1/30 of the baseline's time, no report in this process reaches 30×. "
                   "Each command is started by a small interpreter of its own: a child's peak "
                   "memory starts from its parent's (Linux keeps the high-water mark over fork "
-                  "and exec), which would otherwise be the benchmark's, holding pandas. The "
-                  "`assessment` command sets NUMPY_MADVISE_HUGEPAGE=0 (numpy's arrays of 4 MB "
-                  "and more in 4 KB pages) unless the user set it; the last row is the same "
-                  "command with numpy's default, timed in the same rounds. Every run is in "
-                  "assessment.json."),
+                  "and exec), which would otherwise be the benchmark's, holding pandas. Every "
+                  "run is in assessment.json."),
         "machine": {"python": platform.python_version(), "numpy": np.__version__,
                     "pandas": pandas.__version__, "pingouin": pingouin.__version__,
                     "cpus": os.cpu_count(), "load_before": load_before,
