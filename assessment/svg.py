@@ -21,21 +21,22 @@ _LEFT, _RIGHT, _TOP, _BOTTOM = 62, 12, 30, 58   # [px] room for ticks, title, ro
 _TITLE = 30                             # [px] above the panels for the figure title
 
 
-def _num(value):
-    """A coordinate as short text (two decimals are finer than a pixel)."""
-    return f"{value:.2f}".rstrip("0").rstrip(".")
+def _num(value, decimals=2):
+    """A coordinate as short text, ``decimals`` after the point at most (two are finer than a
+    pixel)."""
+    return f"{value:.{decimals}f}".rstrip("0").rstrip(".")
 
 
-def _quoted_nums(template, values):
-    """``template`` (with ``%.2f`` in quotes) filled with ``values`` and repeated: the text
-    ``_num`` gives each value, made by one formatting and ten replacements of the trailing
-    zeros before a quote (``.00"``, then ``.10"`` to ``.90"``; none makes another) instead
-    of a call per value (thousands of points per figure), or a pattern's substitution per
-    value."""
-    per = template.count("%.2f")
+def _quoted_nums(template, values, decimals=2):
+    """``template`` (with ``%.2f``, or ``%.1f`` for one decimal, in quotes) filled with
+    ``values`` and repeated: the text ``_num`` gives each value, made by one formatting and
+    the replacements of the trailing zeros before a quote (``.00"``, then ``.10"`` to
+    ``.90"``; none makes another; one decimal: ``.0"`` only) instead of a call per value
+    (thousands of points per figure), or a pattern's substitution per value."""
+    per = template.count(f"%.{decimals}f")
     text = (template * (len(values) // per)) % tuple(values)
-    text = text.replace('.00"', '"')
-    for digit in "123456789":
+    text = text.replace("." + "0" * decimals + '"', '"')
+    for digit in "123456789" if decimals == 2 else "":
         text = text.replace(f'.{digit}0"', f'.{digit}"')
     return text
 
@@ -110,7 +111,10 @@ class Panel:
         style = f' fill-opacity="{opacity:g}"' if opacity < 1 else ""
         xy = np.empty(2 * cx.size)
         xy[0::2], xy[1::2] = cx, cy
-        circles = _quoted_nums(f'<circle cx="%.2f" cy="%.2f" r="{radius:g}"/>', xy.tolist())
+        # a tenth of a pixel: finer than a marker's edge, and one replacement of the text
+        # instead of ten (22,000 points in the report's figure of differences)
+        circles = _quoted_nums(f'<circle cx="%.1f" cy="%.1f" r="{radius:g}"/>', xy.tolist(),
+                               decimals=1)
         self.parts.append(f'<g fill="{color}"{style}>' + circles + "</g>")
 
     def errorbars(self, x, y, half, *, color, cap=4.0):
