@@ -177,17 +177,19 @@ def markdown(result):
         f"{result['machine']['load_before']} before and {result['machine']['load_after']} after.",
         "",
         "| side | wall, best [s] | wall, median [s] | CPU, best [s] | of it system [s] | "
-        "peak memory [MB] |",
-        "|---|---|---|---|---|---|",
+        "CPU, median [s] | peak memory [MB] |",
+        "|---|---|---|---|---|---|---|",
     ]
     for side in ("ours", "baseline"):
         lines.append(f"| {result['label'][side]} | {s[side]['wall_best']} | "
                      f"{s[side]['wall_median']} | {s[side]['cpu_best']} | "
-                     f"{s[side]['sys_of_cpu_best']} | {s[side]['peak_mb']} |")
+                     f"{s[side]['sys_of_cpu_best']} | {s[side]['cpu_median']} | "
+                     f"{s[side]['peak_mb']} |")
     lines += [
         "",
         f"Speed-up (baseline / ours): wall best {s['speedup_wall_best']}×, wall median "
-        f"{s['speedup_wall_median']}×, CPU {s['speedup_cpu_best']}×. F agrees with "
+        f"{s['speedup_wall_median']}×, CPU best {s['speedup_cpu_best']}×, CPU median "
+        f"{s['speedup_cpu_median']}×. F agrees with "
         f"pingouin's on all {result['groups_compared']} term × goal groups to "
         f"{result['max_rel_diff_F']:.1e} (relative).",
         "",
@@ -255,14 +257,16 @@ def main(argv=None):
     def side(rs):
         walls = sorted(r["wall_s"] for r in rs)
         best = min(rs, key=lambda r: r["cpu_s"])
+        cpus = sorted(r["cpu_s"] for r in rs)
         return {"wall_best": walls[0], "wall_median": walls[len(walls) // 2],
-                "cpu_best": best["cpu_s"], "sys_of_cpu_best": best["sys_s"],
+                "cpu_best": best["cpu_s"], "cpu_median": cpus[len(cpus) // 2],
+                "sys_of_cpu_best": best["sys_s"],
                 "peak_mb": max(r["peak_mb"] for r in rs)}
 
     summary = {name: side(rs) for name, rs in runs.items()}
     floor = {name: side(rs) for name, rs in floor_runs.items()}
     for key, field in (("wall_best", "wall_best"), ("wall_median", "wall_median"),
-                       ("cpu_best", "cpu_best")):
+                       ("cpu_best", "cpu_best"), ("cpu_median", "cpu_median")):
         summary[f"speedup_{key}"] = round(summary["baseline"][field] / summary["ours"][field], 1)
     result = {
         "size": {"students_per_term": args.students, "terms": args.terms, "items": N_ITEMS,
