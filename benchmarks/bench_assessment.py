@@ -193,8 +193,15 @@ def markdown(result):
         f"pingouin's on all {result['groups_compared']} term × goal groups to "
         f"{result['max_rel_diff_F']:.1e} (relative).",
         "",
-        "Targets of the issue, on CPU time (the comparable number on a shared machine) and on "
-        "wall time: at least 30× — CPU "
+        "CPU time of each round's baseline run over the report's run just before it: "
+        + ", ".join(f"{b['cpu_s'] / o['cpu_s']:.1f}×" for o, b in
+                    zip(result["runs"]["ours"], result["runs"]["baseline"]))
+        + " (a report's run takes a second or two and falls into a spell of the machine's "
+        "speed, the baseline's minute spans several).",
+        "",
+        "Targets of the issue, on the best of each side's runs (as `timeit` reports the "
+        "minimum: slower runs are interference from the rest of the machine), on CPU time (the "
+        "comparable number on a shared machine) and on wall time: at least 30× — CPU "
         + _met(s["speedup_cpu_best"] >= 30) + f" ({s['speedup_cpu_best']}×), wall "
         + _met(s["speedup_wall_best"] >= 30) + f" ({s['speedup_wall_best']}×); under 10 s — "
         f"CPU {_met(s['ours']['cpu_best'] < 10)} ({s['ours']['cpu_best']} s), wall "
