@@ -1,8 +1,18 @@
-"""Fixtures shared by the lab tests: a test module names its lab folder in ``LAB``."""
+"""Fixtures shared by the lab tests (a test module names its lab folder in ``LAB``), and the
+numba warm-up of a fresh checkout."""
 
 import pytest
 
+import numba_warmup
 from grader.labs import load_lab
+
+
+def pytest_configure(config):
+    """Under xdist, the controller compiles ecool's kernels once before the workers start
+    (see ``numba_warmup``): in a fresh checkout the workers compiled them each."""
+    if hasattr(config, "workerinput") or not config.getoption("numprocesses", None):
+        return
+    numba_warmup.warm(say=lambda line: print(line, flush=True))
 
 
 @pytest.fixture(scope="module")
