@@ -536,14 +536,15 @@ class NctMixture:
 
     def _betas_over(self, start, stop):
         """:math:`I_x(i + \\frac12, \\frac\\nu2)` and :math:`I_x(i + 1, \\frac\\nu2)` for
-        ``start <= i < stop``, as views of the kept ones (extended to cover them if need be)."""
+        ``start <= i < stop``, then the two differences of them that :meth:`cdf_slope` weighs,
+        as views of the kept ones (extended to cover them if need be)."""
         have = self._start + (self._betas[0].size if self._betas is not None else 0)
         if self._betas is None or not self._start <= start < stop <= have:
             lo, hi = (start, stop) if self._betas is None else (min(start, self._start),
                                                                  max(stop, have))
             b, x, y = self.nu / 2, self._x, self._y
             i = np.arange(lo, hi, dtype=float)
-            sums = []
+            sums, steps = [], []
             for a in (i + 0.5, i + 1.0):
                 # I_x(a_j, b) = I_x(a_0, b) - Σ_{l<j} T_l, T_l = x^a y^b/(a B(a, b)),
                 # T_{l+1}/T_l = x (a + b)/(a + 1)
@@ -552,7 +553,12 @@ class NctMixture:
                 T[0] = math.exp(_log_beta_power(a0, b, x, y)) / a0
                 T[1:] = T[0] * np.cumprod(x * (a[:-1] + b) / (a[:-1] + 1))
                 sums.append(ibeta(a0, b, x, y)[0] - np.concatenate(([0.0], np.cumsum(T[:-1]))))
-            self._start, self._betas = lo, sums
+                steps.append(T)
+            # the slope's sums (see cdf_slope): I_x(i + 3/2, ν/2) - I_x(i + 1/2, ν/2) = -T_i,
+            # and (i + 1)/(i + 3/2) I_x(i + 2, ν/2) - I_x(i + 1, ν/2) with a = i + 1
+            a = i + 1.0
+            self._start = lo
+            self._betas = [*sums, -steps[0], -(0.5 * sums[1] + a * steps[1]) / (a + 0.5)]
         first = start - self._start
         return [s[first:first + stop - start] for s in self._betas]
 
@@ -593,14 +599,12 @@ class NctMixture:
             w[k + 1:] = w[k] * np.cumprod(m / (i[k:-1] + shift))
             w[:k] = (w[k] * np.cumprod((i[k - 1::-1] + shift) / m))[::-1] if k else w[:k]
             weights.append(w)
-        (p, q), (half, whole) = weights, self._betas_over(start, stop)
+        (p, q), (half, whole, d_half, d_whole) = weights, self._betas_over(start, stop)
         p_term, q_term = float(p @ half), float(q @ whole)
         value = base + 0.5 * (p_term + lam / math.sqrt(2) * q_term)
-        # the weights one index lower (the one below the window is negligible, as the
-        # window's edges are)
-        p_prev = np.concatenate(([0.0], p[:-1]))
-        q_prev = np.concatenate(([0.0], q[:-1])) * i / (i + 0.5)
-        slope = base_slope + 0.5 * (lam * float((p_prev - p) @ half)
-                                    + (q_term + lam * lam * float((q_prev - q) @ whole))
-                                    / math.sqrt(2))
+        # Σ_i (P_{i-1} - P_i) I_i = Σ_i P_i (I_{i+1} - I_i), an index shifted (the weights
+        # past the window's edges are negligible, as its edges are), and the same for Q with
+        # its factor i/(i + 1/2): two products with differences kept beside the betas
+        slope = base_slope + 0.5 * (lam * float(p @ d_half)
+                                    + (q_term + lam * lam * float(q @ d_whole)) / math.sqrt(2))
         return (1.0 - value, slope) if flip else (value, slope)
