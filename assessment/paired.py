@@ -300,14 +300,14 @@ def _float32_rows(X, bound, layers=1):
     A chunk has at most 8192 rows (a buffer that stays in cache) and so few that a column
     sum of values up to ``bound`` stays below :data:`_EXACT`: a float32 BLAS product over a
     chunk is then the exact integer, in whatever order it adds (8192 rows of one-digit
-    squares, 81 each, sum to 663,552). ``layers`` > 1: the buffer holds as many chunks of
-    rows, the first one X's, the others left to the caller (the squares of the answers,
-    see :func:`_row_goal_sums`), each contiguous.
+    squares, 81 each, sum to 663,552). The buffer holds ``layers`` chunks of rows, each
+    contiguous: the first is X's, the others are left to the caller (the squares of the
+    answers, see :func:`_row_goal_sums`).
 
     Yields
     ------
     tuple
-        ``(first row, chunk)``; the chunk (rows × columns, or layers × rows × columns) is
+        ``(first row, chunk)``, the chunk of shape (layers, rows, columns); it is
         overwritten by the next one.
     """
     rows = max(1, min(8192, _EXACT // max(int(bound), 1)))
@@ -315,7 +315,7 @@ def _float32_rows(X, bound, layers=1):
     for a in range(0, X.shape[0], rows):
         chunk = buffer[:, :min(rows, X.shape[0] - a)]
         chunk[0] = X[a:a + rows]
-        yield a, chunk if layers > 1 else chunk[0]
+        yield a, chunk
 
 
 def _row_goal_sums(scores, goal_columns, blocks=None, top=1):
@@ -349,7 +349,7 @@ def _row_goal_sums(scores, goal_columns, blocks=None, top=1):
         # each chunk with its squares (a second layer): one product with ones sums both
         # for every block the chunk holds
         for a, both in _float32_rows(scores, top * top if totals else 1, 2 if totals else 1):
-            chunk = both[0] if totals else both
+            chunk = both[0]
             m = chunk.shape[0]
             product = np.matmul(chunk, weights, out=products[:m])
             sums[:, a:a + m] = product.T          # exact integers
@@ -363,14 +363,11 @@ def _row_goal_sums(scores, goal_columns, blocks=None, top=1):
                 # the chunk is the step interleaved blocks of one term (each student's pre
                 # row, then his post row): rows of one block are one column range of the
                 # chunk seen as m / step rows of step answer rows each
-                column = ones[:m // step] @ both.reshape(2, m // step, step * q)
-                for b, part in parts:
-                    total, squares = totals[b]
-                    total += column[0, q * part.start:q * (part.start + 1)]
-                    squares += column[1, q * part.start:q * (part.start + 1)]
-                continue
-            for b, part in parts:
-                column = ones[:len(range(m)[part])] @ both[:, part]
+                every = ones[:m // step] @ both.reshape(2, m // step, step * q)
+                columns = [every[:, q * part.start:q * (part.start + 1)] for _, part in parts]
+            else:
+                columns = [ones[:len(range(m)[part])] @ both[:, part] for _, part in parts]
+            for (b, _), column in zip(parts, columns):
                 total, squares = totals[b]
                 total += column[0]
                 squares += column[1]
@@ -400,11 +397,10 @@ class _BlocksMet:
 
     def __init__(self, blocks, n):
         ranges = {b: range(n)[rows] for b, rows in blocks.items()}
-        self.ranges = {b: r for b, r in ranges.items() if len(r)}
         self.labels = list(ranges)
-        self._order = list(self.ranges)
-        self._first = np.array([r.start for r in self.ranges.values()], dtype=np.int64)
-        self._after = np.array([r[-1] + 1 for r in self.ranges.values()], dtype=np.int64)
+        self._met = [(b, r) for b, r in ranges.items() if len(r)]
+        self._first = np.array([r.start for _, r in self._met], dtype=np.int64)
+        self._after = np.array([r[-1] + 1 for _, r in self._met], dtype=np.int64)
 
     def parts(self, a, m):
         """The blocks met by rows ``a`` to ``a + m`` and their rows of the chunk.
@@ -419,12 +415,10 @@ class _BlocksMet:
         list of tuple
             ``(block, slice)``: the block's rows in the chunk (row ``a`` is its row 0).
         """
-        if not self._order:
-            return []
         out = []
         for i in np.flatnonzero((self._first < a + m) & (self._after > a)).tolist():
-            b = self._order[i]
-            part = _within(self.ranges[b], a, a + m)
+            b, rows = self._met[i]
+            part = _within(rows, a, a + m)
             if part is not None:
                 out.append((b, part))
         return out
@@ -559,7 +553,7 @@ def column_sums(X):
         total, squares = np.zeros(X.shape[1]), np.zeros(X.shape[1])
         top = int(X.max(initial=0))
         ones = None
-        for _, chunk in _float32_rows(X, top * top):
+        for _, (chunk,) in _float32_rows(X, top * top):
             if ones is None or ones.size != chunk.shape[0]:
                 ones = np.ones(chunk.shape[0], dtype=np.float32)
             total += ones @ chunk
@@ -696,9 +690,10 @@ def goal_scores(survey, *, pooled=True, keep_items=False, item_sums=True):
             # evenly spaced rows (a file sorted by term and student) are read as views
             rows = block_of[b]
             loc = group[rows] - g0
-            if loc.size == n and not (inverted is not None and np.array_equal(loc, inverted)):
+            whole = loc.size == n             # every student of the term, if each once
+            if whole and (inverted is None or not np.array_equal(loc, inverted)):
                 inverse, inverted = _inverse(loc), loc
-            if loc.size == n and inverse is not None:
+            if whole and inverse is not None:
                 # every student of the term once: the sums gathered in student order (2.5
                 # times faster than scattering them), one inverse for the phases whose rows
                 # list the students alike (each student's rows one after the other)

@@ -27,13 +27,15 @@ def _num(value, decimals=2):
     return f"{value:.{decimals}f}".rstrip("0").rstrip(".")
 
 
-def _quoted_nums(template, values, decimals=2):
-    """``template`` (with ``%.2f``, or ``%.1f`` for one decimal, in quotes) filled with
-    ``values`` and repeated: the text ``_num`` gives each value, made by one formatting and
-    the replacements of the trailing zeros before a quote (``.00"``, then ``.10"`` to
-    ``.90"``; none makes another; one decimal: ``.0"`` only) instead of a call per value
-    (thousands of points per figure), or a pattern's substitution per value."""
-    per = template.count(f"%.{decimals}f")
+def _quoted_nums(element, values, decimals=2):
+    """``element`` (with ``%f`` in quotes for each number) written with ``decimals`` (2 or
+    1) decimals, filled with ``values`` and repeated: the text ``_num`` gives each value,
+    made by one formatting and the replacements of the trailing zeros before a quote
+    (``.00"``, then ``.10"`` to ``.90"``; none makes another; one decimal: ``.0"`` only)
+    instead of a call per value (thousands of points per figure), or a pattern's
+    substitution per value."""
+    template = element.replace("%f", f"%.{decimals}f")
+    per = element.count("%f")
     text = (template * (len(values) // per)) % tuple(values)
     text = text.replace("." + "0" * decimals + '"', '"')
     for digit in "123456789" if decimals == 2 else "":
@@ -113,7 +115,7 @@ class Panel:
         xy[0::2], xy[1::2] = cx, cy
         # a tenth of a pixel: finer than a marker's edge, and one replacement of the text
         # instead of ten (22,000 points in the report's figure of differences)
-        circles = _quoted_nums(f'<circle cx="%.1f" cy="%.1f" r="{radius:g}"/>', xy.tolist(),
+        circles = _quoted_nums(f'<circle cx="%f" cy="%f" r="{radius:g}"/>', xy.tolist(),
                                decimals=1)
         self.parts.append(f'<g fill="{color}"{style}>' + circles + "</g>")
 

@@ -64,18 +64,13 @@ def warm(say=print):
     ----------
     say : callable, optional
         Where the two progress lines go.
-
-    Returns
-    -------
-    bool
-        True if it compiled (False: cached already, or numba is not installed).
     """
     if not cold():
-        return False
+        return
     try:
         import numba  # noqa: F401  (without numba, ecool runs its numpy fallback: nothing to do)
     except ImportError:
-        return False
+        return
     say("compiling ecool's numba kernels once for the workers (a fresh checkout) ...")
     start = time.monotonic()
     env = dict(os.environ, PYTHONPATH=str(ROOT), MPLBACKEND="Agg")
@@ -91,4 +86,3 @@ def warm(say=print):
                 + (log.read().strip().splitlines() or ["no message"])[-1])
         log.close()
     say(f"compiled in {time.monotonic() - start:.0f} s")
-    return True

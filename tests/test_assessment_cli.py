@@ -172,12 +172,12 @@ def test_points_text_is_each_coordinate_as_num_writes_it():
                              np.arange(-20.0, 600.0), [0.0, -0.0, 0.004, 0.005, 99.995, 1e-9]])
     expected = "".join(f'<circle cx="{_num(a)}" cy="{_num(b)}" r="1.6"/>'
                        for a, b in zip(values[0::2].tolist(), values[1::2].tolist()))
-    assert _quoted_nums('<circle cx="%.2f" cy="%.2f" r="1.6"/>', values.tolist()) == expected
+    assert _quoted_nums('<circle cx="%f" cy="%f" r="1.6"/>', values.tolist()) == expected
     # one decimal (the figures' points), values ending in .0 and .x alike
     values = np.concatenate([values, np.round(rng.uniform(0, 600, 500))])
     expected = "".join(f'<circle cx="{_num(a, 1)}" cy="{_num(b, 1)}" r="1.6"/>'
                        for a, b in zip(values[0::2].tolist(), values[1::2].tolist()))
-    assert _quoted_nums('<circle cx="%.1f" cy="%.1f" r="1.6"/>', values.tolist(),
+    assert _quoted_nums('<circle cx="%f" cy="%f" r="1.6"/>', values.tolist(),
                         decimals=1) == expected
 
 
